@@ -1,0 +1,345 @@
+"""The time loop: build what a scene needs, advance it through a coupling scheme, write.
+
+Research codes drive it step by step::
+
+    sim = Simulation("scene.toml", out_dir="out")
+    while not sim.done:
+        sim.step()
+        p = sim.registry.read("pressure")      # read any field between steps
+    result = sim.finish()
+
+and may overwrite fields between steps with ``sim.registry.write(name, value)``.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import platform
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import RunError, SceneError, WcmError
+from .meshbuild import check_regions, mesh_from_scene
+from .output import HistoryWriter, ProbeSet, VtkWriter, write_json
+from .output.plots import write_plots
+from .plugins import coupling_schemes, load_plugins
+from .registry import FieldRegistry
+from .scene import active_submodels, load_scene
+from .schema import Section
+
+
+class CouplingScheme:
+    """Base class of coupling schemes (``coupling.scheme``).
+
+    Parameters
+    ----------
+    params : dict
+        Validated ``[coupling]`` table.
+    submodels : list of Submodel
+        Active submodels in run order.
+    registry : FieldRegistry
+    """
+
+    parameters = Section({})
+
+    def __init__(self, params, submodels, registry):
+        self.params = params
+        self.submodels = submodels
+        self.registry = registry
+
+    def setup(self):
+        """Called after every submodel's setup (declare coupling fields here)."""
+
+    def advance(self, t, dt):
+        raise NotImplementedError
+
+    def diagnostics(self):
+        return {}
+
+    def summary(self):
+        return {}
+
+    def max_time_step(self, t):
+        return None
+
+    def close(self):
+        pass
+
+
+@coupling_schemes.register("none")
+class Sequential(CouplingScheme):
+    """Each active submodel advances in turn; nothing is exchanged beyond the registry."""
+
+    def advance(self, t, dt):
+        for m in self.submodels:
+            m.advance(t, dt)
+
+
+@dataclass
+class RunResult:
+    """What a run returns.
+
+    Attributes
+    ----------
+    history : dict of str -> ndarray
+        The columns of history.csv.
+    probes : dict of str -> dict of str -> ndarray
+        Each probe's columns (t, x, y, z, field components).
+    fields : dict of str -> ndarray
+        Final values of every published field.
+    summary : dict
+        The content of summary.json.
+    out_dir : str or None
+    """
+
+    history: dict
+    probes: dict
+    fields: dict
+    summary: dict
+    out_dir: str | None = None
+    mesh: object = field(default=None, repr=False)
+
+
+def _versions():
+    import importlib.metadata as md
+
+    v = {"python": platform.python_version()}
+    for p in ("wcm", "numpy", "scipy", "scikit-fem", "pyamg", "numba", "meshio"):
+        try:
+            v[p] = md.version(p)
+        except md.PackageNotFoundError:
+            v[p] = None
+    return v
+
+
+class Simulation:
+    """A scene built and ready to step.
+
+    Parameters
+    ----------
+    scene : str, path-like, dict or Scene
+        The scene (TOML file or dict), validated on construction.
+    out_dir : str, optional
+        Output directory; None writes nothing (results stay in memory).
+    progress : bool
+        Show a progress bar on stderr.
+
+    Raises
+    ------
+    SceneError
+        Bad input, naming the key; nothing is written in that case.
+    """
+
+    def __init__(self, scene, out_dir=None, progress=False):
+        load_plugins()
+        self.wall0 = _time.perf_counter()
+        self.scene = load_scene(scene)
+        self.mesh = mesh_from_scene(self.scene)
+        check_regions(self.scene, self.mesh)
+        classes = active_submodels(self.scene)
+        self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
+        problems = [p for m in self.submodels for p in m.check_scene(self.mesh)]
+        if problems:
+            raise SceneError(problems)
+        self.registry = FieldRegistry(self.mesh.n_nodes, self.mesh.n_elements)
+        self._declare_core_fields()
+        for m in self.submodels:
+            m.setup(self.registry, self.mesh)
+        cp = self.scene["coupling"]
+        self.scheme = coupling_schemes.get(cp["scheme"])(cp, self.submodels, self.registry)
+        self.scheme.setup()
+        self.registry.check()
+        self.time = self.scene["time"]
+        self.probes = ProbeSet(self.scene["output"]["probes"], self.mesh, out_dir)
+        self.probes.check_fields(self.registry)
+        self.out_dir = out_dir
+        self.t = 0.0
+        self.n_steps = 0
+        self.status = "running"
+        self.diagnostic = None
+        self._tol = 1e-9 * self.time["step"]
+        self._vtk = None
+        if out_dir is not None:
+            os.makedirs(out_dir, exist_ok=True)
+            if self.scene["output"]["vtu"]:
+                self._vtk = VtkWriter(out_dir, self.mesh, self.scene["output"]["vtu_interval"])
+        self.history = HistoryWriter(None if out_dir is None else
+                                     os.path.join(out_dir, "history.csv"))
+        self._bar = None
+        if progress:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=self.time["end"], unit="s", desc=self.scene["scene"]["name"],
+                             bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
+                                        "[{elapsed}<{remaining}]")
+        self._record()
+
+    # -- set-up ---------------------------------------------------------------------
+    def _declare_core_fields(self):
+        reg = self.registry
+        reg.declare("reference_coordinates", "node", (3,), "mm", "core",
+                    "Node coordinates of the reference (undeformed) mesh")
+        reg.publish("reference_coordinates", self.mesh.points, "core")
+        reg.declare("initial_fiber_volume_content", "element", (), "1", "core",
+                    "Fiber volume content φ0 at t = 0 ([preform])")
+        phi0 = np.full(self.mesh.n_elements, self.scene["preform"]["fiber_volume_content"])
+        reg.publish("initial_fiber_volume_content", phi0, "core")
+        reg.declare("material_frame_reference", "element", (3, 3), "1", "core",
+                    "Reference material frame per element: rows fiber a, perpendicular b, "
+                    "normal n")
+        reg.publish("material_frame_reference", self.mesh.frames, "core")
+        if self.scene.get("gravity") is not None:
+            reg.declare("gravity", "global", (3,), "mm/s^2", "core", "Gravity acceleration")
+            reg.publish("gravity", np.asarray(self.scene["gravity"]["acceleration"]), "core")
+
+    # -- stepping ---------------------------------------------------------------------
+    @property
+    def done(self):
+        return self.status != "running" or self.t >= self.time["end"] - self._tol
+
+    def next_dt(self):
+        """The next coupling step: the scene's step, limited by submodels, outputs and end."""
+        dt = self.time["step"]
+        for m in [*self.submodels, self.scheme]:
+            lim = m.max_time_step(self.t)
+            if lim is not None:
+                if not (lim > 0 and math.isfinite(lim)):
+                    raise RunError(f"{type(m).__name__} returned an invalid step limit {lim!r} "
+                                   f"at t = {self.t:g} s")
+                dt = min(dt, lim)
+        targets = [self.time["end"], self.probes.next_time(self.t, self._tol)]
+        for target in targets:
+            if target is not None and self.t + dt > target - self._tol:
+                dt = target - self.t
+        return dt
+
+    def step(self, dt=None):
+        """Advance one coupling step (default length :meth:`next_dt`); return the step taken."""
+        if self.done:
+            raise RunError(f"the simulation is finished (t = {self.t:g} s, status {self.status})")
+        dt = self.next_dt() if dt is None else float(dt)
+        if self.n_steps >= self.time["max_steps"]:
+            self._fail(RunError(f"time.max_steps = {self.time['max_steps']} reached at "
+                                f"t = {self.t:g} s"))
+        try:
+            self.scheme.advance(self.t, dt)
+            self._check_finite(self.t + dt)
+        except WcmError as exc:
+            self._fail(exc)
+        except (FloatingPointError, np.linalg.LinAlgError, ArithmeticError) as exc:
+            self._fail(RunError(f"numerical failure at t = {self.t:g} s: {exc}"))
+        self.t = self.t + dt
+        if self.time["end"] - self.t < self._tol:
+            self.t = self.time["end"]
+        self.n_steps += 1
+        self._record()
+        if self._bar is not None:
+            self._bar.update(dt)
+        return dt
+
+    def _check_finite(self, t):
+        for spec in self.registry.specs():
+            v = self.registry.get(spec.name)
+            if v is not None and v.dtype.kind == "f" and not np.all(np.isfinite(v)):
+                bad = int(np.count_nonzero(~np.isfinite(v)))
+                raise RunError(f"field '{spec.name}' of '{spec.owner}' has {bad} non-finite "
+                               f"value(s) at t = {t:g} s", {"field": spec.name,
+                                                            "owner": spec.owner})
+
+    def _record(self):
+        row = {"step": self.n_steps, "t": self.t}
+        for m in self.submodels:
+            for k, v in m.diagnostics().items():
+                row[f"{m.section}.{k}"] = v
+        for k, v in self.scheme.diagnostics().items():
+            row[f"coupling.{k}"] = v
+        self.history.append(row)
+        self.probes.sample(self.t, self.registry, self._tol)
+        if self._vtk is not None and self._vtk.due(self.t, final=self.done):
+            self._vtk.write(self.t, self.registry)
+
+    def _fail(self, exc):
+        self.status = "failed"
+        diag = {"error": str(exc), "type": type(exc).__name__, "t": self.t,
+                "step": self.n_steps, **getattr(exc, "diagnostic", {})}
+        self.diagnostic = diag
+        self._write_summary()
+        self.close()
+        if isinstance(exc, RunError):
+            raise exc
+        raise RunError(f"run stopped at t = {self.t:g} s (step {self.n_steps}): {exc}", diag) \
+            from exc
+
+    # -- finishing ---------------------------------------------------------------------
+    def summary(self):
+        return {
+            "scene": self.scene["scene"]["name"],
+            "status": self.status,
+            "diagnostic": self.diagnostic,
+            "t": self.t,
+            "end_time": self.time["end"],
+            "coupling_steps": self.n_steps,
+            "wall_time_s": _time.perf_counter() - self.wall0,
+            "active_submodels": [m.section for m in self.submodels],
+            "coupling_scheme": self.scene["coupling"]["scheme"],
+            "fields": {s.name: {"location": s.location, "shape": list(s.shape),
+                                "units": s.units, "owner": s.owner}
+                       for s in self.registry.specs()},
+            "mesh": {"nodes": self.mesh.n_nodes, "elements": self.mesh.n_elements,
+                     "regions": self.mesh.regions()},
+            "submodels": {m.section: m.summary() for m in self.submodels},
+            "coupling": self.scheme.summary(),
+            "versions": _versions(),
+            "inputs": self.scene.raw,
+        }
+
+    def _write_summary(self):
+        if self.out_dir is not None:
+            write_json(os.path.join(self.out_dir, "summary.json"), self.summary())
+
+    def close(self):
+        self.history.close()
+        self.scheme.close()
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
+
+    def finish(self):
+        """Write the summary and the plots; return the :class:`RunResult`."""
+        if self.status == "running":
+            self.status = "completed" if self.done else "stopped"
+        self._write_summary()
+        self.close()
+        if self.out_dir is not None and self.scene["output"]["plots"]:
+            write_plots(self.out_dir, self.history.arrays(), self.probes.probes,
+                        self.scene["scene"]["name"])
+        return RunResult(self.history.arrays(), {p.name: p.arrays() for p in self.probes.probes},
+                         {k: np.array(v) for k, v in self.registry.values().items()},
+                         self.summary(), self.out_dir, self.mesh)
+
+    def run(self):
+        """Step to the end time and :meth:`finish`."""
+        while not self.done:
+            self.step()
+        return self.finish()
+
+
+def run(scene, out_dir=None, progress=False):
+    """Run a scene to its end time.
+
+    Parameters
+    ----------
+    scene : str, path-like, dict or Scene
+    out_dir : str, optional
+        Where outputs go; None: nothing is written.
+    progress : bool
+        Show a progress bar.
+
+    Returns
+    -------
+    RunResult
+    """
+    return Simulation(scene, out_dir=out_dir, progress=progress).run()

@@ -1,0 +1,267 @@
+"""Hexahedral meshes of ply stacks with named regions and material frames.
+
+A :class:`Mesh` is immutable in spirit (as scikit-fem's): submodels never move its
+``points``; the current geometry is the registry field ``coordinates``.
+
+Regions are looked up by name: faces (quads, outward oriented), node sets and element
+sets. The stack generator names the faces ``left`` (x = x0), ``right`` (x = x0 + Lx),
+``front`` (y = y0), ``back`` (y = y0 + Ly), ``bottom`` (z = z0), ``top`` (z = z0 + H),
+the node set of each face by the same name, the element sets ``ply1`` … ``plyN`` and
+``all`` (nodes and elements).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import hexgeom
+from .errors import MeshError
+
+
+@dataclass
+class Mesh:
+    """A hexahedral mesh with regions and per-element material frames.
+
+    Attributes
+    ----------
+    points : ndarray (n, 3)
+        Reference node coordinates (mm).
+    cells : ndarray (m, 8)
+        Hexahedra in VTK/Abaqus node order (see :mod:`wcm_core.hexgeom`).
+    node_sets, element_sets : dict of str -> ndarray of int
+        Named sets.
+    faces : dict of str -> ndarray (k, 4)
+        Named boundary faces as node quads, outward normals by the right-hand rule.
+    frames : ndarray (m, 3, 3)
+        Reference material frame per element; rows: fiber a, in-plane perpendicular b,
+        stacking normal n.
+    ply : ndarray (m,)
+        Ply index per element (0-based; -1 when unknown).
+    ply_angles : ndarray
+        Fiber angle of each ply in degrees (about the stacking normal, from x).
+    """
+
+    points: np.ndarray
+    cells: np.ndarray
+    node_sets: dict = field(default_factory=dict)
+    element_sets: dict = field(default_factory=dict)
+    faces: dict = field(default_factory=dict)
+    frames: np.ndarray | None = None
+    ply: np.ndarray | None = None
+    ply_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __post_init__(self):
+        self.points = np.ascontiguousarray(self.points, dtype=float)
+        self.cells = np.ascontiguousarray(self.cells, dtype=np.int64)
+        if self.points.ndim != 2 or self.points.shape[1] != 3:
+            raise MeshError(f"points must have shape (n, 3), got {self.points.shape}")
+        if self.cells.ndim != 2 or self.cells.shape[1] != 8:
+            raise MeshError(f"cells must be 8-node hexahedra, shape (m, 8), got {self.cells.shape}")
+        if self.cells.size and (self.cells.min() < 0 or self.cells.max() >= len(self.points)):
+            raise MeshError("cells refer to nodes that do not exist")
+        if self.frames is None:
+            self.frames = np.broadcast_to(np.eye(3), (self.n_elements, 3, 3)).copy()
+        if self.ply is None:
+            self.ply = -np.ones(self.n_elements, dtype=np.int64)
+        self.node_sets.setdefault("all", np.arange(self.n_nodes))
+        self.element_sets.setdefault("all", np.arange(self.n_elements))
+
+    @property
+    def n_nodes(self):
+        return len(self.points)
+
+    @property
+    def n_elements(self):
+        return len(self.cells)
+
+    # -- regions ------------------------------------------------------------------
+    def regions(self):
+        """All region names (faces, node sets, element sets)."""
+        return sorted(set(self.faces) | set(self.node_sets) | set(self.element_sets))
+
+    def has_region(self, name):
+        return name in self.faces or name in self.node_sets or name in self.element_sets
+
+    def _missing(self, name):
+        return MeshError(f"region '{name}' is not in the mesh; regions: {', '.join(self.regions())}")
+
+    def region_nodes(self, name):
+        """Sorted node ids of a face, node set or element set."""
+        if name in self.node_sets:
+            return np.asarray(self.node_sets[name])
+        if name in self.faces:
+            return np.unique(self.faces[name])
+        if name in self.element_sets:
+            return np.unique(self.cells[self.element_sets[name]])
+        raise self._missing(name)
+
+    def region_elements(self, name):
+        """Element ids of an element set, or of the elements touching a face / node set."""
+        if name in self.element_sets:
+            return np.asarray(self.element_sets[name])
+        nodes = self.region_nodes(name)
+        mask = np.isin(self.cells, nodes)
+        need = 4 if name in self.faces else 1
+        return np.flatnonzero(mask.sum(axis=1) >= need)
+
+    def region_faces(self, name):
+        """Quads (k, 4) of a named face; a node set gives the boundary quads it covers."""
+        if name in self.faces:
+            return np.asarray(self.faces[name])
+        nodes = self.region_nodes(name)
+        b = self.boundary_faces()
+        return b[np.all(np.isin(b, nodes), axis=1)]
+
+    def boundary_faces(self):
+        """All boundary quads (faces used by one element only), outward oriented."""
+        quads = self.cells[:, hexgeom.FACES].reshape(-1, 4)
+        key = np.sort(quads, axis=1)
+        _, inv, counts = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        return quads[counts[inv.ravel()] == 1]
+
+    # -- geometry -----------------------------------------------------------------
+    def volumes(self, points=None):
+        """Element volumes (mm³) on ``points`` (default: the reference geometry)."""
+        return hexgeom.volumes(self.points if points is None else points, self.cells)
+
+    def centroids(self, points=None):
+        p = self.points if points is None else points
+        return p[self.cells].mean(axis=1)
+
+    def check_jacobians(self, points=None, what="mesh"):
+        """Raise a MeshError naming the first inverted element (corner Jacobian ≤ 0)."""
+        det = hexgeom.jacobian_determinants(self.points if points is None else points, self.cells)
+        bad = np.flatnonzero(det.min(axis=1) <= 0.0)
+        if bad.size:
+            e = int(bad[0])
+            raise MeshError(f"{what}: element {e} is inverted or degenerate (corner Jacobian "
+                            f"{det[e].min():.3g}); {bad.size} such element(s); check the node order "
+                            f"(VTK/Abaqus C3D8) and the geometry")
+
+    def to_skfem(self, points=None):
+        """The same mesh as a scikit-fem ``MeshHex1`` (node order converted)."""
+        from skfem import MeshHex1
+
+        p = self.points if points is None else points
+        return MeshHex1(np.ascontiguousarray(p.T), np.ascontiguousarray(
+            self.cells[:, hexgeom.SKFEM_FROM_VTK].T), sort_t=False)
+
+    def add_node_set(self, name, nodes):
+        self.node_sets[name] = np.unique(np.asarray(nodes, dtype=np.int64))
+
+    def add_element_set(self, name, elements):
+        self.element_sets[name] = np.unique(np.asarray(elements, dtype=np.int64))
+
+
+def frames_from_angles(angles_deg, normal=(0.0, 0.0, 1.0)):
+    """Material frames (m, 3, 3) for in-plane fiber angles about ``normal`` (from x)."""
+    th = np.radians(np.asarray(angles_deg, dtype=float))
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    # reference in-plane direction: x projected on the ply plane (y when n is along x)
+    e1 = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = e1 - n * (e1 @ n)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    a = np.cos(th)[:, None] * e1 + np.sin(th)[:, None] * e2
+    b = np.cross(n, a)
+    return np.stack([a, b, np.broadcast_to(n, a.shape)], axis=1)
+
+
+def _spacing(n, length):
+    return np.linspace(0.0, length, n + 1)
+
+
+def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin=(0, 0, 0)):
+    """Rectangular ply stack of hexahedra.
+
+    Parameters
+    ----------
+    size : (float, float)
+        In-plane size Lx, Ly (mm).
+    elements : (int, int)
+        In-plane element counts nx, ny.
+    thickness : sequence of float
+        Thickness of each ply (mm), bottom to top; its length is the ply count.
+    angles : float or sequence of float
+        Fiber angle of each ply (degrees from x about z).
+    elements_through : int or sequence of int
+        Elements per ply through the thickness.
+    origin : (float, float, float)
+        Corner with the smallest coordinates.
+
+    Returns
+    -------
+    Mesh
+
+    Examples
+    --------
+    >>> m = stack_mesh((10.0, 5.0), (4, 2), [0.5, 0.5], angles=[0.0, 90.0])
+    >>> m.n_nodes, m.n_elements, sorted(m.element_sets)[:3]
+    (45, 16, ['all', 'ply1', 'ply2'])
+    """
+    thickness = np.atleast_1d(np.asarray(thickness, dtype=float))
+    n_plies = len(thickness)
+    angles = np.broadcast_to(np.asarray(angles, dtype=float), (n_plies,)).copy()
+    through = np.broadcast_to(np.asarray(elements_through, dtype=np.int64), (n_plies,)).copy()
+    nx, ny = (int(e) for e in elements)
+    lx, ly = (float(s) for s in size)
+    if nx < 1 or ny < 1 or np.any(through < 1) or lx <= 0 or ly <= 0 or np.any(thickness <= 0):
+        raise MeshError("stack mesh needs positive sizes, thicknesses and element counts")
+    z = [0.0]
+    ply_of_layer = []
+    for k in range(n_plies):
+        dz = thickness[k] / through[k]
+        z += [z[-1] + dz * (j + 1) for j in range(through[k])]
+        ply_of_layer += [k] * int(through[k])
+    z = np.array(z)
+    z[-1] = thickness.sum()
+    x, y = _spacing(nx, lx), _spacing(ny, ly)
+    nz = len(z) - 1
+    X, Y, Z = np.meshgrid(x, y, z, indexing="ij")
+    points = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1) + np.asarray(origin, float)
+
+    def nid(i, j, k):
+        return (i * (ny + 1) + j) * (nz + 1) + k
+
+    I, J, K = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
+    I, J, K = I.ravel(), J.ravel(), K.ravel()
+    cells = np.stack([nid(I, J, K), nid(I + 1, J, K), nid(I + 1, J + 1, K), nid(I, J + 1, K),
+                      nid(I, J, K + 1), nid(I + 1, J, K + 1), nid(I + 1, J + 1, K + 1),
+                      nid(I, J + 1, K + 1)], axis=1)
+    ply = np.asarray(ply_of_layer)[K]
+    mesh = Mesh(points, cells, frames=frames_from_angles(angles[ply]), ply=ply,
+                ply_angles=angles)
+    # faces: local hex faces of boundary elements, outward oriented
+    f = hexgeom.FACES
+    sel = {
+        "bottom": (K == 0, f[0]), "top": (K == nz - 1, f[1]),
+        "front": (J == 0, f[2]), "back": (J == ny - 1, f[3]),
+        "left": (I == 0, f[4]), "right": (I == nx - 1, f[5]),
+    }
+    for name, (mask, local) in sel.items():
+        quads = cells[mask][:, local]
+        mesh.faces[name] = quads
+        mesh.node_sets[name] = np.unique(quads)
+    for k in range(n_plies):
+        mesh.element_sets[f"ply{k + 1}"] = np.flatnonzero(ply == k)
+    return mesh
+
+
+def select_nodes(points, box=None, cylinder=None, sphere=None, tol=1e-9):
+    """Node ids inside a box ``[[lo], [hi]]``, a z-axis cylinder or a sphere."""
+    p = np.asarray(points)
+    mask = np.ones(len(p), dtype=bool)
+    if box is not None:
+        lo, hi = np.asarray(box[0], float), np.asarray(box[1], float)
+        mask &= np.all((p >= lo - tol) & (p <= hi + tol), axis=1)
+    if cylinder is not None:
+        c = np.asarray(cylinder["center"], float)
+        r = np.hypot(p[:, 0] - c[0], p[:, 1] - c[1])
+        mask &= r <= cylinder["radius"] + tol
+    if sphere is not None:
+        c = np.asarray(sphere["center"], float)
+        mask &= np.linalg.norm(p - c, axis=1) <= sphere["radius"] + tol
+    return np.flatnonzero(mask)

@@ -1,0 +1,1 @@
+"""wcm_coupling"""
