@@ -85,7 +85,8 @@ class Mesh:
         return name in self.faces or name in self.node_sets or name in self.element_sets
 
     def _missing(self, name):
-        return MeshError(f"region '{name}' is not in the mesh; regions: {', '.join(self.regions())}")
+        regions = ", ".join(self.regions())
+        return MeshError(f"region '{name}' is not in the mesh; regions: {regions}")
 
     def region_nodes(self, name):
         """Sorted node ids of a face, node set or element set."""
@@ -137,8 +138,8 @@ class Mesh:
         if bad.size:
             e = int(bad[0])
             raise MeshError(f"{what}: element {e} is inverted or degenerate (corner Jacobian "
-                            f"{det[e].min():.3g}); {bad.size} such element(s); check the node order "
-                            f"(VTK/Abaqus C3D8) and the geometry")
+                            f"{det[e].min():.3g}); {bad.size} such element(s); check the node "
+                            f"order (VTK/Abaqus C3D8) and the geometry")
 
     def to_skfem(self, points=None):
         """The same mesh as a scikit-fem ``MeshHex1`` (node order converted)."""

@@ -120,7 +120,8 @@ class FieldRegistry:
         """Raise a RegistryError naming every required field without a provider."""
         missing = [(n, who) for n, who in self._required.items() if n not in self._specs]
         if missing:
-            lines = [f"field '{n}' required by {', '.join(who)} has no provider" for n, who in missing]
+            lines = [f"field '{n}' required by {', '.join(who)} has no provider"
+                     for n, who in missing]
             provided = ", ".join(sorted(self._specs)) or "none"
             raise RegistryError("; ".join(lines) + f" (fields provided: {provided})")
 

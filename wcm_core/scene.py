@@ -73,7 +73,8 @@ def _set_check(s, path):
     if s["box"] is not None:
         lo, hi = s["box"][:3], s["box"][3:]
         if any(a > b for a, b in zip(lo, hi)):
-            return [(f"{path}.box", "expected [xmin, ymin, zmin, xmax, ymax, zmax] with min <= max")]
+            return [(f"{path}.box", "expected [xmin, ymin, zmin, xmax, ymax, zmax] with "
+                                    "min <= max")]
     return []
 
 

@@ -60,7 +60,8 @@ def plot_probe(probe, path):
     line = probe.spec["line"] is not None
     for ax, c in zip(axes.ravel(), comps):
         if line:
-            show = times if len(times) <= 8 else times[np.linspace(0, len(times) - 1, 8).astype(int)]
+            pick = np.linspace(0, len(times) - 1, min(8, len(times))).astype(int)
+            show = times[pick]
             for s in show:
                 m = t == s
                 xyz = np.column_stack([data["x"][m], data["y"][m], data["z"][m]])
