@@ -8,7 +8,7 @@ and an element field, so that writers and probes can be checked against exact va
 import numpy as np
 
 from wcm_core import Submodel, register_submodel
-from wcm_core.schema import Float, Section, Vector
+from wcm_core.schema import Float, Regions, Section, Vector
 
 
 @register_submodel
@@ -19,6 +19,7 @@ class ToySubmodel(Submodel):
         "rate": Float(0.1, "Compression rate of z.", "1/s", ge=0, lt=1),
         "gradient": Vector(3, [1.0, 2.0, 3.0], "Gradient g of toy_scalar."),
         "c": Float(0.5, "Time coefficient of toy_scalar."),
+        "regions": Regions([], "Regions (only checked against the mesh)."),
         "blow_up_at": Float(None, "Publish NaN from this time on (failure tests).", "s"),
     }, "Test-only submodel.")
 

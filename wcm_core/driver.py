@@ -210,7 +210,9 @@ class Simulation:
                     raise RunError(f"{type(m).__name__} returned an invalid step limit {lim!r} "
                                    f"at t = {self.t:g} s")
                 dt = min(dt, lim)
-        targets = [self.time["end"], self.probes.next_time(self.t, self._tol)]
+        # back onto the grid k·step after a step was shortened for an output time
+        grid = (math.floor(self.t / self.time["step"] + 1e-9) + 1) * self.time["step"]
+        targets = [self.time["end"], self.probes.next_time(self.t, self._tol), grid]
         for target in targets:
             if target is not None and self.t + dt > target - self._tol:
                 dt = target - self.t

@@ -53,7 +53,7 @@ def read_mesh(path):
     points[:, : m.points.shape[1]] = m.points[used]
     mesh = Mesh(points, renumber[cells])
 
-    for name, per_block in m.cell_sets.items():
+    for name, per_block in {**_gmsh_physical_sets(m), **m.cell_sets}.items():
         if name.startswith("gmsh:"):
             continue
         elems, quads = [], []
@@ -79,6 +79,23 @@ def read_mesh(path):
         mesh.add_node_set(name, ids[ids >= 0])
     mesh.check_jacobians(what=f"mesh file '{path}'")
     return mesh
+
+
+_DIM = {"hexahedron": 3, "quad": 2, "triangle": 2, "tetra": 3, "line": 1, "vertex": 0}
+
+
+def _gmsh_physical_sets(m):
+    """Gmsh physical groups as cell sets: name -> per-block index arrays."""
+    tags = m.cell_data.get("gmsh:physical")
+    if not tags or not m.field_data:
+        return {}
+    sets = {}
+    for name, (tag, dim) in ((k, v[:2]) for k, v in m.field_data.items() if len(v) >= 2):
+        per_block = [np.flatnonzero(np.asarray(t) == tag) if _DIM.get(c.type) == dim else None
+                     for c, t in zip(m.cells, tags)]
+        if any(b is not None and len(b) for b in per_block):
+            sets[name] = per_block
+    return sets
 
 
 def _orient_outward(mesh, quads):
