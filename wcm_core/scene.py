@@ -172,10 +172,20 @@ CORE_SECTIONS = {
     }, "What is written to the output directory."),
 }
 
-def scene_schema():
+BUILTIN_PACKAGES = ("wcm_core", "wcm_forming", "wcm_flow", "wcm_coupling")
+
+
+def is_builtin(cls):
+    """True for classes of the library itself (the reference page lists only those)."""
+    return cls.__module__.split(".")[0] in BUILTIN_PACKAGES
+
+
+def scene_schema(builtin_only=False):
     """The full schema: core sections plus every registered submodel's sections."""
     fields = dict(CORE_SECTIONS)
     for name, cls in submodels.items():
+        if builtin_only and not is_builtin(cls):
+            continue
         owned = {name: cls.schema, **getattr(cls, "extra_sections", {})}
         for key, node in owned.items():
             if key in fields:
@@ -262,4 +272,4 @@ def reference_markdown():
             "by hand.\nUnits: mm, N, s, t (tonne), MPa, MPa·s, mm². A table that is absent "
             "keeps all its defaults; a section of a submodel that is absent switches that "
             "submodel off.\n\n")
-    return head + reference(scene_schema(), level=1) + "\n"
+    return head + reference(scene_schema(builtin_only=True), level=1, keep=is_builtin) + "\n"

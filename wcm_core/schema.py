@@ -481,35 +481,40 @@ class Validated(dict):
     regions: list
 
 
-def reference(schema, path="", level=2):
-    """Markdown reference of every key of ``schema``: key, type, default, units, meaning."""
+def reference(schema, path="", level=2, keep=None):
+    """Markdown reference of every key of ``schema``: key, type, default, units, meaning.
+
+    ``keep(cls)`` selects which registered laws/schemes of :class:`Named` keys are listed.
+    """
     lines = []
     rows = []
     subs = []
     for k, node in schema.fields.items():
         p = _join(path, k)
         if isinstance(node, Section):
-            subs.append((p, node, ""))
+            subs.append((p, node, "", ""))
         elif isinstance(node, SectionList):
-            subs.append((p, node.item, "[[...]] "))
+            subs.append((p, node.item, " (array of tables `[[...]]`)", node.doc))
         elif isinstance(node, SectionMap):
-            subs.append((p + ".NAME", node.item, ""))
+            subs.append((p + ".NAME", node.item, "", node.doc))
         else:
             rows.append(f"| `{p}` | {node.describe()} | {node.default_text()} | "
                         f"{node.units or ''} | {node.doc} |")
             if isinstance(node, Named):
                 for name, cls in node.registry.items():
+                    if keep is not None and not keep(cls):
+                        continue
                     params = getattr(cls, "parameters", Section({}))
                     doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
-                    subs.append((f"{p} ({node.key} = \"{name}\")", params, doc))
+                    subs.append((f"{p}", params, f' with {node.key} = "{name}"', doc))
     if schema.doc and path:
         lines.append(schema.doc + "\n")
     if rows:
         lines += ["| key | type | default | units | meaning |", "|---|---|---|---|---|", *rows, ""]
-    for p, node, extra in subs:
-        lines.append(f"{'#' * min(level + 1, 6)} `{p}` {extra}".rstrip())
+    for p, node, extra, doc in subs:
+        lines.append(f"{'#' * min(level + 1, 6)} `{p}`{extra}")
         lines.append("")
-        if extra and not extra.startswith("[["):
-            lines.append(extra + "\n")
-        lines.append(reference(node, p, level + 1))
+        if doc:
+            lines.append(doc + "\n")
+        lines.append(reference(node, p, level + 1, keep))
     return "\n".join(lines)
