@@ -174,3 +174,19 @@ def test_dict_scene_and_no_output_dir():
 
     res = run(copy.deepcopy(tomllib.loads(SCENE)))
     assert res.out_dir is None and res.summary["coupling_steps"] == 11
+
+
+def test_checkpoint_restart_gives_the_same_result(scene_file, tmp_path):
+    full = run(scene_file)
+    sim = Simulation(scene_file)
+    while sim.t < 0.5 - 1e-12:
+        sim.step()
+    ck = tmp_path / "ck.pkl"
+    sim.checkpoint(ck)
+    sim.close()
+    cont = Simulation(scene_file, restart=ck)
+    assert np.isclose(cont.t, 0.5)
+    res = cont.run()
+    for k in full.fields:
+        assert np.array_equal(full.fields[k], res.fields[k]), k
+    assert res.summary["coupling_steps"] == full.summary["coupling_steps"]

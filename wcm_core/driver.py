@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import os
+import pickle
 import platform
 import time as _time
 from dataclasses import dataclass, field
@@ -49,6 +50,7 @@ class CouplingScheme:
         self.params = params
         self.submodels = submodels
         self.registry = registry
+        self.out_dir = None   # set by the driver before setup(); None: write no log files
 
     def setup(self):
         """Called after every submodel's setup (declare coupling fields here)."""
@@ -64,6 +66,13 @@ class CouplingScheme:
 
     def max_time_step(self, t):
         return None
+
+    def snapshot(self):
+        """State of the scheme (accelerator history ...) for sub-iterations and restart."""
+        return None
+
+    def restore(self, state):
+        pass
 
     def close(self):
         pass
@@ -126,6 +135,8 @@ class Simulation:
         Output directory; None writes nothing (results stay in memory).
     progress : bool
         Show a progress bar on stderr.
+    restart : str, optional
+        A file written by :meth:`checkpoint`: continue from there.
 
     Raises
     ------
@@ -133,7 +144,7 @@ class Simulation:
         Bad input, naming the key; nothing is written in that case.
     """
 
-    def __init__(self, scene, out_dir=None, progress=False):
+    def __init__(self, scene, out_dir=None, progress=False, restart=None):
         load_plugins()
         self.wall0 = _time.perf_counter()
         self.scene = load_scene(scene)
@@ -150,6 +161,10 @@ class Simulation:
             m.setup(self.registry, self.mesh)
         cp = self.scene["coupling"]
         self.scheme = coupling_schemes.get(cp["scheme"])(cp, self.submodels, self.registry)
+        self.scheme.out_dir = out_dir
+        self.scheme.mesh = self.mesh
+        if out_dir is not None:
+            os.makedirs(out_dir, exist_ok=True)
         self.scheme.setup()
         self.registry.check()
         self.time = self.scene["time"]
@@ -168,6 +183,8 @@ class Simulation:
                 self._vtk = VtkWriter(out_dir, self.mesh, self.scene["output"]["vtu_interval"])
         self.history = HistoryWriter(None if out_dir is None else
                                      os.path.join(out_dir, "history.csv"))
+        if restart is not None:
+            self._restart(restart)
         self._bar = None
         if progress:
             from tqdm import tqdm
@@ -321,6 +338,37 @@ class Simulation:
         return RunResult(self.history.arrays(), {p.name: p.arrays() for p in self.probes.probes},
                          {k: np.array(v) for k, v in self.registry.values().items()},
                          self.summary(), self.out_dir, self.mesh)
+
+    # -- checkpoints ---------------------------------------------------------------------
+    def checkpoint(self, path):
+        """Write everything needed to continue this run later (pickle, atomic).
+
+        Continue with ``Simulation(scene, restart=path)``; the continued run gives the
+        same numbers as an uninterrupted one.
+        """
+        state = {"t": self.t, "n_steps": self.n_steps,
+                 "submodels": {m.section: m.snapshot() for m in self.submodels},
+                 "scheme": self.scheme.snapshot(), "registry": self.registry.snapshot(),
+                 "probes_done": [sorted(p._done) for p in self.probes.probes]}
+        tmp = f"{path}.tmp"
+        with open(tmp, "wb") as fh:
+            pickle.dump(state, fh)
+        os.replace(tmp, path)
+
+    def _restart(self, path):
+        with open(path, "rb") as fh:
+            state = pickle.load(fh)
+        names = {m.section for m in self.submodels}
+        if set(state["submodels"]) != names:
+            raise SceneError([("", f"checkpoint '{path}' holds submodels "
+                                   f"{sorted(state['submodels'])}, the scene has {sorted(names)}")])
+        self.registry.restore(state["registry"])
+        for m in self.submodels:
+            m.restore(state["submodels"][m.section])
+        self.scheme.restore(state["scheme"])
+        for p, done in zip(self.probes.probes, state["probes_done"]):
+            p._done = set(done)
+        self.t, self.n_steps = state["t"], state["n_steps"]
 
     def run(self):
         """Step to the end time and :meth:`finish`."""
