@@ -1,0 +1,41 @@
+"""coupling.csv: one row per sub-iteration, parseable by scripts (wcm_core.output.read_csv)."""
+
+from __future__ import annotations
+
+import os
+
+COLUMNS = ("step", "t", "dt", "iteration", "residual_abs", "residual_rel", "displacement_rel",
+           "relaxation", "converged")
+
+
+class CouplingLog:
+    """Append-and-flush CSV of the sub-iteration residuals (None: in memory only)."""
+
+    def __init__(self, out_dir):
+        self.rows = []
+        self._fh = None
+        if out_dir is not None:
+            self._fh = open(os.path.join(out_dir, "coupling.csv"), "w")
+            self._fh.write(",".join(COLUMNS) + "\n")
+            self._fh.flush()
+
+    def append(self, **row):
+        self.rows.append(row)
+        if self._fh is not None:
+            self._fh.write(",".join(_fmt(row.get(c)) for c in COLUMNS) + "\n")
+            self._fh.flush()
+
+    def close(self):
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+
+
+def _fmt(v):
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return str(int(v))
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)

@@ -1,0 +1,238 @@
+"""Coupling schemes between the skeleton (forming) and the resin (flow).
+
+Which side is which is read from the registry: the skeleton is the owner of
+``coordinates``, the resin the owner of ``pressure``. Forming and flow never see each
+other; this module decides what crosses (DESIGN §2.4, §3.3):
+
+- ``weak``: skeleton step, then the flow on the new geometry; no force back.
+- ``strong``: per coupling step, sub-iterate skeleton ↔ flow until the pressure change is
+  below tolerance; the pressure acts on the skeleton as the nodal force
+  f = ∫ Bᵀ p m dv (:mod:`wcm_coupling.fluid_force`), published as ``external_force``.
+  Sub-iterations restore both submodels to the start of the step (snapshot/restore).
+
+Residual normalisation (logged in coupling.csv): r_abs = |p̃ − p|₂ / √n (an RMS
+pressure change, MPa); r_rel = |p̃ − p|₂ / max(|p̃|₂, √n · atol); convergence when
+r_abs ≤ atol or r_rel ≤ rtol (and the displacement criterion, when set).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+
+from wcm_core.driver import CouplingScheme
+from wcm_core.errors import RunError, SceneError
+from wcm_core.plugins import coupling_schemes
+from wcm_core.schema import Choice, Float, Int, Named, Regions, Section
+
+from .accelerators import relaxations
+from .fluid_force import face_pressure_force, force_split, nodal_fluid_force
+from .log import CouplingLog
+
+
+def _owner(registry, field):
+    return registry.spec(field).owner if registry.has(field) else None
+
+
+class _Coupled(CouplingScheme):
+    """Shared set-up of weak and strong: find the skeleton and the resin submodels."""
+
+    def setup(self):
+        by = {m.section: m for m in self.submodels}
+        solid, fluid = _owner(self.registry, "coordinates"), _owner(self.registry, "pressure")
+        name = self.params["scheme"]
+        if solid not in by or fluid not in by:
+            raise SceneError([("coupling.scheme", f"'{name}' couples a skeleton and a flow "
+                               f"submodel; active: {', '.join(by) or 'none'}")])
+        self.solid, self.fluid = by[solid], by[fluid]
+        self.others = [m for m in self.submodels if m not in (self.solid, self.fluid)]
+        reg = self.registry
+        reg.declare("fluid_force_buoyancy", "element", (3,), "N/mm^3", "coupling",
+                    "Buoyancy share −φ∇p of the fluid force density (output only)")
+        reg.declare("fluid_force_drag", "element", (3,), "N/mm^3", "coupling",
+                    "Drag share −(1−φ)∇p of the fluid force density (output only)")
+        self._publish_split()
+
+    def _publish_split(self):
+        reg = self.registry
+        x = reg.get("coordinates")
+        p = reg.get("pressure")
+        phi = reg.get("fiber_volume_content", reg.read("initial_fiber_volume_content"))
+        if x is None or p is None:
+            z = np.zeros((self.mesh.n_elements, 3))
+            b, d = z, z
+        else:
+            b, d = force_split(np.asarray(x), self.mesh.cells, np.asarray(p), phi)
+        reg.publish("fluid_force_buoyancy", b, "coupling")
+        reg.publish("fluid_force_drag", d, "coupling")
+
+
+@coupling_schemes.register("weak")
+class WeakCoupling(_Coupled):
+    """Deformation → pressure only: skeleton step, then flow on the new geometry."""
+
+    def advance(self, t, dt):
+        self.solid.advance(t, dt)
+        self.fluid.advance(t, dt)
+        for m in self.others:
+            m.advance(t, dt)
+        self._publish_split()
+
+
+@coupling_schemes.register("strong")
+class StrongCoupling(_Coupled):
+    """Two-way Terzaghi coupling with sub-iterations and an accelerator."""
+
+    parameters = Section({
+        "subiterations": Section({
+            "max": Int(30, "Largest number of sub-iterations per coupling step.", ge=1),
+            "min": Int(1, "Smallest number of sub-iterations per coupling step.", ge=1),
+            "rtol": Float(1e-6, "Relative tolerance on the pressure change (see r_rel).",
+                          ge=0),
+            "atol": Float(1e-10, "Absolute tolerance on the RMS pressure change.", "MPa",
+                          ge=0),
+            "displacement_rtol": Float(None, "Also require |Δu|/|u| ≤ this between "
+                                       "iterations (off when absent).", ge=0),
+            "relaxation": Named(relaxations, "iqn-ils", "Accelerator: \"constant\", "
+                                "\"aitken\" or \"iqn-ils\" with its parameters.", key="name"),
+            "fixed_stress": Float(None, "Fixed-stress factor of the flow stabilisation "
+                                  "(β/Δt)(p^k − p^(k−1)), β = factor/K_dr; [1/6, 1] advised.",
+                                  gt=0),
+            "divergence_growth": Float(1e3, "Stop when a residual exceeds this multiple of "
+                                       "the first one of the step.", gt=1),
+        }, "Sub-iterations of each coupling step."),
+        "on_divergence": Choice(("stop", "continue"), "stop", "Stop the run with a "
+                                "diagnostic, or continue with the last iterate (flagged in "
+                                "summary.json)."),
+        "immersed": Regions([], "Faces where the stack is immersed in resin at the pore "
+                            "pressure (the resin's traction acts on them)."),
+    })
+
+    def setup(self):
+        super().setup()
+        sub = self.params["subiterations"]
+        if sub["min"] > sub["max"]:
+            raise SceneError([("coupling.subiterations.min", f"min = {sub['min']} exceeds "
+                               f"max = {sub['max']}")])
+        fs = sub["fixed_stress"]
+        if fs is not None and not (1 / 6 - 1e-12 <= fs <= 1 + 1e-12):
+            warnings.warn(f"coupling.subiterations.fixed_stress = {fs} is outside [1/6, 1]; "
+                          f"the split may converge slowly or not at all", stacklevel=2)
+        relax = sub["relaxation"]
+        self.acc = relaxations.get(relax["name"])({k: v for k, v in relax.items()
+                                                   if k != "name"})
+        faces = [self.mesh.region_faces(r) for r in self.params["immersed"]]
+        self.immersed = np.concatenate(faces) if faces else None
+        reg = self.registry
+        reg.declare("external_force", "node", (3,), "N", "coupling",
+                    "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
+        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
+        self.log = CouplingLog(self.out_dir)
+        self.step_index = 0
+        self.stats = {"iterations": 0, "max_iterations": 0, "unconverged_steps": 0,
+                      "steps": 0}
+        self._last = {}
+
+    def _force(self, p):
+        x = np.asarray(self.registry.read("coordinates"))
+        return nodal_fluid_force(x, self.mesh.cells, p, self.immersed)
+
+    def advance(self, t, dt):
+        sub = self.params["subiterations"]
+        reg = self.registry
+        states = (self.solid.snapshot(), self.fluid.snapshot())
+        x0 = np.array(reg.read("coordinates"))
+        p = np.array(reg.read("pressure"))
+        n = max(p.size, 1)
+        self.acc.start_step()
+        self.step_index += 1
+        r0 = None
+        u_prev = None
+        history = []
+        converged = False
+        for k in range(1, sub["max"] + 1):
+            if k > 1:
+                self.solid.restore(states[0])
+                self.fluid.restore(states[1])
+            reg.publish("external_force", self._force(p), "coupling")
+            self.solid.advance(t, dt)
+            self.fluid.advance(t, dt)
+            pt = np.array(reg.read("pressure"))
+            res = pt - p
+            r_abs = float(np.linalg.norm(res)) / math.sqrt(n)
+            r_rel = float(np.linalg.norm(res)) / max(float(np.linalg.norm(pt)),
+                                                     math.sqrt(n) * max(sub["atol"], 1e-300))
+            u = np.array(reg.read("coordinates")) - x0
+            d_rel = None
+            if u_prev is not None:
+                d_rel = float(np.linalg.norm(u - u_prev)) / max(float(np.linalg.norm(u)),
+                                                                1e-300)
+            u_prev = u
+            ok = (r_abs <= sub["atol"] or r_rel <= sub["rtol"])
+            if sub["displacement_rtol"] is not None:
+                ok = ok and d_rel is not None and d_rel <= sub["displacement_rtol"]
+            ok = ok and k >= sub["min"]
+            omega = self.acc.omega
+            history.append((r_abs, r_rel))
+            self.log.append(step=self.step_index, t=t + dt, dt=dt, iteration=k,
+                            residual_abs=r_abs, residual_rel=r_rel, displacement_rel=d_rel,
+                            relaxation=omega, converged=ok)
+            if not np.all(np.isfinite(pt)) or not math.isfinite(r_abs):
+                self._diverged(t, dt, k, history, "non-finite pressure")
+            r0 = r_abs if r0 is None else r0
+            if ok:
+                converged = True
+                break
+            if k >= 3 and r0 > 0 and r_abs > sub["divergence_growth"] * r0:
+                self._diverged(t, dt, k, history, f"residual grew by more than "
+                               f"{sub['divergence_growth']:g}× its first value")
+            p = self.acc.update(p, pt)
+        for m in self.others:
+            m.advance(t, dt)
+        self.stats["steps"] += 1
+        self.stats["iterations"] += k
+        self.stats["max_iterations"] = max(self.stats["max_iterations"], k)
+        self._last = {"iterations": k, "residual_abs": history[-1][0],
+                      "residual_rel": history[-1][1]}
+        if not converged:
+            self.stats["unconverged_steps"] += 1
+            if self.params["on_divergence"] == "stop":
+                self._diverged(t, dt, k, history, f"no convergence in {k} sub-iterations")
+        self._publish_split()
+
+    def _diverged(self, t, dt, k, history, why):
+        relax = self.params["subiterations"]["relaxation"]["name"]
+        last = ", ".join(f"{a:.3e}" for a, _ in history[-5:])
+        raise RunError(
+            f"strong coupling ({relax}) diverged at coupling step {self.step_index} "
+            f"(t = {t + dt:g} s, dt = {dt:g} s, sub-iteration {k}): {why}; last RMS pressure "
+            f"changes [MPa]: {last}",
+            {"scheme": "strong", "relaxation": relax, "step": self.step_index, "t": t + dt,
+             "iteration": k, "residuals_abs": [a for a, _ in history],
+             "residuals_rel": [b for _, b in history]})
+
+    def diagnostics(self):
+        return dict(self._last)
+
+    def summary(self):
+        s = dict(self.stats)
+        s["mean_iterations"] = s["iterations"] / max(s["steps"], 1)
+        s["continued_after_divergence"] = bool(s["unconverged_steps"])
+        return s
+
+    def snapshot(self):
+        return {"acc": self.acc.snapshot(), "step_index": self.step_index,
+                "stats": dict(self.stats)}
+
+    def restore(self, state):
+        self.acc.restore(state["acc"])
+        self.step_index = state["step_index"]
+        self.stats = dict(state["stats"])
+
+    def close(self):
+        self.log.close()
+
+
+__all__ = ["StrongCoupling", "WeakCoupling", "face_pressure_force"]
