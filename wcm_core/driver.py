@@ -80,7 +80,14 @@ class CouplingScheme:
 
 @coupling_schemes.register("none")
 class Sequential(CouplingScheme):
-    """Each active submodel advances in turn; nothing is exchanged beyond the registry."""
+    """Each active submodel advances in turn (forming only, flow only, or flow on a
+    prescribed motion); a scene with both forming and flow must choose a coupling."""
+
+    def setup(self):
+        active = {m.section for m in self.submodels}
+        if {"forming", "flow"} <= active:
+            raise SceneError([("coupling.scheme", "'none' runs forming or flow alone; with "
+                                                  "both active choose 'weak' or 'strong'")])
 
     def advance(self, t, dt):
         for m in self.submodels:
