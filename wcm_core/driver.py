@@ -56,6 +56,7 @@ class CouplingScheme:
         """Called after every submodel's setup (declare coupling fields here)."""
 
     def advance(self, t, dt):
+        """Advance every submodel from ``t`` by ``dt``; may return a shorter step taken."""
         raise NotImplementedError
 
     def diagnostics(self):
@@ -251,7 +252,12 @@ class Simulation:
             self._fail(RunError(f"time.max_steps = {self.time['max_steps']} reached at "
                                 f"t = {self.t:g} s"))
         try:
-            self.scheme.advance(self.t, dt)
+            taken = self.scheme.advance(self.t, dt)
+            if taken is not None:  # a scheme may cut the step back (adaptive coupling)
+                if not 0.0 < taken <= dt * (1 + 1e-12):
+                    raise RunError(f"coupling scheme returned an invalid step {taken!r} "
+                                   f"(asked for {dt!r}) at t = {self.t:g} s")
+                dt = taken
             self._check_finite(self.t + dt)
         except WcmError as exc:
             self._fail(exc)

@@ -25,7 +25,7 @@ import numpy as np
 from wcm_core.driver import CouplingScheme
 from wcm_core.errors import RunError, SceneError
 from wcm_core.plugins import coupling_schemes
-from wcm_core.schema import Choice, Float, Int, Named, Regions, Section
+from wcm_core.schema import Bool, Choice, Float, Int, Named, Regions, Section
 
 from .accelerators import relaxations
 from .fluid_force import face_pressure_force, force_split, nodal_fluid_force
@@ -103,6 +103,19 @@ class StrongCoupling(_Coupled):
             "divergence_growth": Float(1e3, "Stop when a residual exceeds this multiple of "
                                        "the first one of the step.", gt=1),
         }, "Sub-iterations of each coupling step."),
+        "step": Section({
+            "adaptive": Bool(False, "Adapt the coupling step (time.step is the largest)."),
+            "min": Float(1e-9, "Smallest coupling step.", "s", gt=0),
+            "target_iterations": Int(6, "Sub-iterations aimed at: fewer grow the step, "
+                                     "more shrink it.", ge=1),
+            "growth": Float(1.5, "Growth factor of the step.", gt=1),
+            "cutback": Float(0.5, "Cut-back factor on non-convergence (the step is "
+                             "repeated).", gt=0, lt=1),
+            "max_pressure_change": Float(None, "Largest relative pressure change "
+                                         "|p(t+Δt) − p(t)|/|p| per step.", gt=0),
+            "max_fill_change": Float(None, "Largest change of any fill factor per step "
+                                     "(front progress).", gt=0, le=1),
+        }, "Coupling-step control."),
         "on_divergence": Choice(("stop", "continue"), "stop", "Stop the run with a "
                                 "diagnostic, or continue with the last iterate (flagged in "
                                 "summary.json)."),
@@ -132,26 +145,86 @@ class StrongCoupling(_Coupled):
         self.log = CouplingLog(self.out_dir)
         self.step_index = 0
         self.stats = {"iterations": 0, "max_iterations": 0, "unconverged_steps": 0,
-                      "steps": 0}
+                      "steps": 0, "cutbacks": 0}
         self._last = {}
+        self.dt_next = None
+        self._fill_prev = None
 
     def _force(self, p):
         x = np.asarray(self.registry.read("coordinates"))
         return nodal_fluid_force(x, self.mesh.cells, p, self.immersed)
 
     def advance(self, t, dt):
+        """One coupling step; with an adaptive step, cut back and retry on failure."""
+        states = (self.solid.snapshot(), self.fluid.snapshot())
+        acc_state = self.acc.snapshot()
+        p_start = np.array(self.registry.read("pressure"))
+        step = self.params["step"]
+        self.step_index += 1
+        while True:
+            ok, k, history, why = self._iterate(t, dt, states)
+            if ok or not step["adaptive"] or dt * step["cutback"] < self._dt_min():
+                break
+            self.stats["cutbacks"] += 1
+            self.solid.restore(states[0])
+            self.fluid.restore(states[1])
+            self.acc.restore(acc_state)
+            dt *= step["cutback"]
+        for m in self.others:
+            m.advance(t, dt)
+        self.stats["steps"] += 1
+        self.stats["iterations"] += k
+        self.stats["max_iterations"] = max(self.stats["max_iterations"], k)
+        self._last = {"iterations": k, "residual_abs": history[-1][0],
+                      "residual_rel": history[-1][1], "dt": dt}
+        if not ok:
+            self.stats["unconverged_steps"] += 1
+            if self.params["on_divergence"] == "stop" or why != "max":
+                self._diverged(t, dt, k, history, why if why != "max" else
+                               f"no convergence in {k} sub-iterations")
+        if step["adaptive"]:
+            self._next_step(dt, k, p_start)
+        self._publish_split()
+        return dt
+
+    def _dt_min(self):
+        return self.params["step"]["min"]
+
+    def _next_step(self, dt, k, p_start):
+        """Coupling-step control on sub-iterations, pressure change and front progress."""
+        step = self.params["step"]
+        p = np.asarray(self.registry.read("pressure"))
+        factor = step["growth"] if k <= max(step["target_iterations"] // 2, 1) else 1.0
+        if k > step["target_iterations"]:
+            factor = step["cutback"]
+        if step["max_pressure_change"] is not None:
+            change = float(np.linalg.norm(p - p_start)) / max(float(np.linalg.norm(p)), 1e-300)
+            if change > step["max_pressure_change"]:
+                factor = min(factor, max(step["cutback"], step["max_pressure_change"] / change))
+        fill = self.registry.get("fill_factor")
+        if step["max_fill_change"] is not None and fill is not None:
+            f = np.asarray(fill)
+            moved = float(np.abs(f - self._fill_prev).max()) if self._fill_prev is not None \
+                else 0.0
+            if moved > step["max_fill_change"]:
+                factor = min(factor, max(step["cutback"], step["max_fill_change"] / moved))
+            self._fill_prev = f.copy()
+        self.dt_next = max(dt * factor, step["min"])
+
+    def max_time_step(self, t):
+        return self.dt_next if self.params["step"]["adaptive"] else None
+
+    def _iterate(self, t, dt, states):
+        """Sub-iterate one coupling step; return (converged, iterations, residuals, why)."""
         sub = self.params["subiterations"]
         reg = self.registry
-        states = (self.solid.snapshot(), self.fluid.snapshot())
         x0 = np.array(reg.read("coordinates"))
         p = np.array(reg.read("pressure"))
         n = max(p.size, 1)
         self.acc.start_step()
-        self.step_index += 1
         r0 = None
         u_prev = None
         history = []
-        converged = False
         for k in range(1, sub["max"] + 1):
             if k > 1:
                 self.solid.restore(states[0])
@@ -174,33 +247,20 @@ class StrongCoupling(_Coupled):
             if sub["displacement_rtol"] is not None:
                 ok = ok and d_rel is not None and d_rel <= sub["displacement_rtol"]
             ok = ok and k >= sub["min"]
-            omega = self.acc.omega
             history.append((r_abs, r_rel))
             self.log.append(step=self.step_index, t=t + dt, dt=dt, iteration=k,
                             residual_abs=r_abs, residual_rel=r_rel, displacement_rel=d_rel,
-                            relaxation=omega, converged=ok)
+                            relaxation=self.acc.omega, converged=ok)
             if not np.all(np.isfinite(pt)) or not math.isfinite(r_abs):
-                self._diverged(t, dt, k, history, "non-finite pressure")
+                return False, k, history, "non-finite pressure"
             r0 = r_abs if r0 is None else r0
             if ok:
-                converged = True
-                break
+                return True, k, history, ""
             if k >= 3 and r0 > 0 and r_abs > sub["divergence_growth"] * r0:
-                self._diverged(t, dt, k, history, f"residual grew by more than "
-                               f"{sub['divergence_growth']:g}× its first value")
+                return False, k, history, (f"residual grew by more than "
+                                           f"{sub['divergence_growth']:g}x its first value")
             p = self.acc.update(p, pt)
-        for m in self.others:
-            m.advance(t, dt)
-        self.stats["steps"] += 1
-        self.stats["iterations"] += k
-        self.stats["max_iterations"] = max(self.stats["max_iterations"], k)
-        self._last = {"iterations": k, "residual_abs": history[-1][0],
-                      "residual_rel": history[-1][1]}
-        if not converged:
-            self.stats["unconverged_steps"] += 1
-            if self.params["on_divergence"] == "stop":
-                self._diverged(t, dt, k, history, f"no convergence in {k} sub-iterations")
-        self._publish_split()
+        return False, k, history, "max"
 
     def _diverged(self, t, dt, k, history, why):
         relax = self.params["subiterations"]["relaxation"]["name"]
@@ -224,12 +284,14 @@ class StrongCoupling(_Coupled):
 
     def snapshot(self):
         return {"acc": self.acc.snapshot(), "step_index": self.step_index,
-                "stats": dict(self.stats)}
+                "stats": dict(self.stats), "dt_next": self.dt_next,
+                "fill_prev": self._fill_prev}
 
     def restore(self, state):
         self.acc.restore(state["acc"])
         self.step_index = state["step_index"]
         self.stats = dict(state["stats"])
+        self.dt_next, self._fill_prev = state["dt_next"], state["fill_prev"]
 
     def close(self):
         self.log.close()
