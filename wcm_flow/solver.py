@@ -1,0 +1,174 @@
+"""Linear solvers of the pressure system: sparse direct, and pyamg SA-preconditioned CG.
+
+Both take the symmetric positive definite system with Dirichlet rows replaced by
+scaled identity rows (:func:`apply_dirichlet`), so that the matrix shape and pattern
+never change and an AMG hierarchy can be reused across steps (DESIGN §3.2).
+
+Examples
+--------
+>>> import scipy.sparse as sp, numpy as np
+>>> A = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(50, 50), format="csr")
+>>> s = make_solver({"kind": "amg", "rtol": 1e-10, "maxiter": 100, "strength": "symmetric",
+...                  "theta": 0.0, "rebuild_factor": 1.5})
+>>> x = s.solve(A, np.ones(50))
+>>> bool(np.allclose(A @ x, 1.0, atol=1e-8))
+True
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from wcm_core.errors import RunError
+from wcm_core.schema import Choice, Float, Int, Section
+
+SCHEMA = Section({
+    "kind": Choice(("amg", "direct"), "amg", "Pressure solver: pyamg smoothed-aggregation "
+                   "preconditioned CG, or a sparse direct solve (small problems, tests)."),
+    "rtol": Float(1e-8, "CG tolerance on the residual, relative to the right-hand side.", "1",
+                  gt=0, lt=1),
+    "maxiter": Int(200, "Maximal CG iterations per solve.", ge=1),
+    "strength": Choice(("symmetric", "evolution"), "symmetric", "AMG strength of connection; "
+                       "\"evolution\" follows strong anisotropy and thin elements."),
+    "theta": Float(0.0, "Threshold of the symmetric strength of connection.", "1", ge=0, lt=1),
+    "rebuild_factor": Float(1.5, "Rebuild the AMG hierarchy when a solve needs more than "
+                            "this factor times the iterations right after the last rebuild.",
+                            "1", ge=1),
+}, "Linear solver of the pressure equation.")
+
+
+def apply_dirichlet(pattern, data, b, fixed, values):
+    """System with the rows and columns of ``fixed`` nodes eliminated, shape kept.
+
+    Returns ``(data, rhs)``: entries in fixed rows or columns are zero, the fixed diagonal
+    keeps its value d (so the scaling of the matrix is unchanged) with rhs = d·value, and
+    the free rows carry b - A_fd p_d.
+    """
+    pd = np.where(fixed, values, 0.0)
+    A = pattern.matrix(data)
+    rhs = b - A @ pd
+    out = data.copy()
+    out[fixed[pattern.rows] | fixed[pattern.indices]] = 0.0
+    d = data[pattern.diag]
+    out[pattern.diag[fixed]] = d[fixed]
+    rhs[fixed] = d[fixed] * pd[fixed]
+    return out, rhs
+
+
+class DirectSolver:
+    """Sparse LU solve (scipy SuperLU); for small problems and tests."""
+
+    kind = "direct"
+
+    def __init__(self, params):
+        self.params = params
+        self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0}
+
+    def solve(self, A, b, x0=None):
+        t0 = time.perf_counter()
+        x = spla.spsolve(A.tocsc(), b)
+        r = np.linalg.norm(A @ x - b)
+        nb = np.linalg.norm(b)
+        self.stats.update(iterations=0, residual=float(r / nb) if nb > 0 else float(r),
+                          solve_time=time.perf_counter() - t0)
+        if not np.all(np.isfinite(x)):
+            raise RunError("flow: the direct pressure solve gave non-finite values (singular "
+                           "system: is there a vent or a pressure inlet?)", {"solver": "direct"})
+        return x
+
+    def snapshot(self):
+        return None
+
+    def restore(self, state):
+        pass
+
+
+class AMGSolver:
+    """CG preconditioned by a reusable pyamg smoothed-aggregation hierarchy.
+
+    Reuse rule: the hierarchy built for one matrix preconditions the next ones
+    (``change_solve_matrix`` swaps the fine-level matrix and its smoother) until a solve
+    needs more than ``rebuild_factor`` × the iterations of the first solve after the
+    last rebuild, or fails to converge; then it is rebuilt (and a failed solve retried).
+    A solve that fails on a fresh hierarchy raises a RunError with the residual history.
+    """
+
+    kind = "amg"
+
+    def __init__(self, params):
+        self.params = params
+        self.ml = None
+        self.base_iterations = None
+        self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0,
+                      "rebuilt": False}
+
+    def _build(self, A):
+        import pyamg
+
+        p = self.params
+        strength = (("symmetric", {"theta": p["theta"]}) if p["strength"] == "symmetric"
+                    else ("evolution", {"k": 2, "proj_type": "l2", "epsilon": 4.0}))
+        t0 = time.perf_counter()
+        self.ml = pyamg.smoothed_aggregation_solver(A, B=np.ones((A.shape[0], 1)),
+                                                    strength=strength, max_coarse=500)
+        self.stats["setup_time"] = time.perf_counter() - t0
+        self.stats["rebuilds"] += 1
+        self.base_iterations = None
+
+    def _cg(self, A, b, x0):
+        import pyamg
+
+        res = []
+        x, info = pyamg.krylov.cg(A, b, x0=x0, tol=self.params["rtol"],
+                                  maxiter=self.params["maxiter"],
+                                  M=self.ml.aspreconditioner(cycle="V"), residuals=res)
+        return x, info, res
+
+    def solve(self, A, b, x0=None):
+        """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``."""
+        self.stats["setup_time"] = 0.0
+        self.stats["rebuilt"] = False
+        nb = np.linalg.norm(b)
+        if nb == 0.0:
+            self.stats.update(iterations=0, residual=0.0, solve_time=0.0)
+            return np.zeros_like(b)
+        fresh = self.ml is None
+        if fresh:
+            self._build(A)
+            self.stats["rebuilt"] = True
+        else:
+            self.ml.change_solve_matrix(A)
+        t0 = time.perf_counter()
+        x, info, res = self._cg(A, b, x0)
+        if info != 0 and not fresh:  # stale hierarchy: rebuild and retry once
+            self._build(A)
+            self.stats["rebuilt"] = True
+            x, info, res = self._cg(A, b, x0)
+        self.stats["solve_time"] = time.perf_counter() - t0
+        n_it = len(res) - 1
+        rel = float(np.linalg.norm(b - A @ x) / nb)
+        self.stats.update(iterations=n_it, residual=rel)
+        if info != 0 or not np.all(np.isfinite(x)) or rel > 10 * self.params["rtol"]:
+            raise RunError(
+                f"flow: AMG-CG did not converge to rtol {self.params['rtol']:g} in "
+                f"{self.params['maxiter']} iterations (relative residual {rel:.3g})",
+                {"solver": "amg", "residuals": [float(r / nb) for r in res]})
+        if self.base_iterations is None:
+            self.base_iterations = max(n_it, 1)
+        elif n_it > self.params["rebuild_factor"] * self.base_iterations:
+            self.ml = None  # rebuild before the next solve
+        return x
+
+    def snapshot(self):
+        return None  # the hierarchy is a preconditioner: any one gives the same answer
+
+    def restore(self, state):
+        pass
+
+
+def make_solver(params):
+    """Solver object of a validated ``[flow.solver]`` table."""
+    return (AMGSolver if params["kind"] == "amg" else DirectSolver)(params)
