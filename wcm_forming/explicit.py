@@ -1,0 +1,414 @@
+"""Explicit central-difference integration (lumped mass), compiled with numba.
+
+One call of :func:`run_explicit` advances from ``t`` to ``t_end`` in explicit steps
+(sub-cycling inside a coupling step). Per step n (Belytschko, Liu & Moran 2000, Box 6.1):
+
+1. a^n = M⁻¹ (f_ext^n + f_contact^n − f_int^n − α M v^{n−½});
+2. v^{n+½} = v^{n−½} + ½(Δt^{n−½} + Δt^n) a^n, prescribed components overwritten with
+   (x_presc(t^{n+1}) − x^n)/Δt^n and their reaction recorded;
+3. x^{n+1} = x^n + Δt^n v^{n+½}; tools move; forces at n+1 (element kernel, contact).
+
+Δt^n = safety · 2/√(ω²_elem,max + ω²_contact,max) is recomputed every step from the
+current tangents (:mod:`wcm_forming.element`), so it follows compaction stiffening.
+Energies are integrated with the power at integer steps, P^n·½(Δt^{n−½} + Δt^n) with
+v^n = ½(v^{n−½} + v^{n+½}) (the trapezoidal rule of Belytschko's energy balance):
+internal work (element + hourglass), external work (loads, gravity, prescribed-motion
+reactions, tools), contact work (penalty storage + friction dissipation, taken on the
+relative velocity between node and tool) and damping. A balance error above half of
+the largest energy stops the run: that is what an unstable step looks like.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .element import element_point
+
+# status codes of run_explicit
+OK, INVERTED, NONFINITE, UNSTABLE, MAX_STEPS = 0, 1, 2, 3, 4
+
+# indices of the float state vector
+(S_DT_PREV, S_KE, S_WINT, S_WEXT, S_ECON, S_EDAMP, S_WMS, S_EHG, S_KE0, S_DT, S_DT_MIN,
+ S_DT_MAX, S_STEPS, S_DT_CRIT, S_WTOOL) = range(15)
+N_STATE = 15
+
+
+@njit(cache=True)
+def history_value(h, ptr, ht, hv, t):
+    """Piecewise-linear value (3,) of history h at t, held constant outside."""
+    i0, i1 = ptr[h], ptr[h + 1]
+    if t <= ht[i0] or i1 - i0 == 1:
+        return hv[i0, 0], hv[i0, 1], hv[i0, 2]
+    if t >= ht[i1 - 1]:
+        return hv[i1 - 1, 0], hv[i1 - 1, 1], hv[i1 - 1, 2]
+    j = i0
+    while ht[j + 1] < t:
+        j += 1
+    s = (t - ht[j]) / (ht[j + 1] - ht[j])
+    return (hv[j, 0] + s * (hv[j + 1, 0] - hv[j, 0]), hv[j, 1] + s * (hv[j + 1, 1] - hv[j, 1]),
+            hv[j, 2] + s * (hv[j + 1, 2] - hv[j, 2]))
+
+
+@njit(cache=True)
+def history_integral(h, ptr, ht, hv, t):
+    """∫_0^t of history h (exact for piecewise-linear values held constant outside)."""
+    i0, i1 = ptr[h], ptr[h + 1]
+    r0 = r1 = r2 = 0.0
+    # integrate from 0 to t over the breakpoints
+    ta = 0.0
+    while ta < t:
+        # next breakpoint after ta
+        tb = t
+        for j in range(i0, i1):
+            if ht[j] > ta + 1e-300 and ht[j] < tb:
+                tb = ht[j]
+        va = history_value(h, ptr, ht, hv, ta)
+        vb = history_value(h, ptr, ht, hv, tb)
+        d = tb - ta
+        r0 += 0.5 * d * (va[0] + vb[0])
+        r1 += 0.5 * d * (va[1] + vb[1])
+        r2 += 0.5 * d * (va[2] + vb[2])
+        ta = tb
+    return r0, r1, r2
+
+
+@njit(cache=True)
+def history_rate(h, ptr, ht, hv, t):
+    """Slope (3,) of the piecewise-linear history at t (0 outside the table)."""
+    i0, i1 = ptr[h], ptr[h + 1]
+    if i1 - i0 == 1 or t < ht[i0] or t >= ht[i1 - 1]:
+        return 0.0, 0.0, 0.0
+    j = i0
+    while ht[j + 1] <= t:
+        j += 1
+    d = ht[j + 1] - ht[j]
+    return ((hv[j + 1, 0] - hv[j, 0]) / d, (hv[j + 1, 1] - hv[j, 1]) / d,
+            (hv[j + 1, 2] - hv[j, 2]) / d)
+
+
+@njit(cache=True)
+def motion(h, kind, ptr, ht, hv, t):
+    """Displacement and velocity of a prescribed motion (kind 0: displacement history,
+    kind 1: velocity history integrated from t = 0)."""
+    if kind == 0:
+        d = history_value(h, ptr, ht, hv, t)
+        v = history_rate(h, ptr, ht, hv, t)
+    else:
+        d = history_integral(h, ptr, ht, hv, t)
+        v = history_value(h, ptr, ht, hv, t)
+    return d, v
+
+
+@njit(cache=True)
+def tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
+               h_ptr, h_t, h_v, pos, vel):
+    """Current plane point and velocity of tool T into pos[T], vel[T]."""
+    if tool_mode[T] == 1:       # force controlled: rigid body along its normal
+        for i in range(3):
+            pos[T, i] = tool_p0[T, i] + tool_s[T] * tool_n[T, i]
+            vel[T, i] = tool_sdot[T] * tool_n[T, i]
+    elif tool_hist[T] >= 0:
+        d, v = motion(tool_hist[T], tool_hkind[T], h_ptr, h_t, h_v, t)
+        for i in range(3):
+            pos[T, i] = tool_p0[T, i] + d[i]
+            vel[T, i] = v[i]
+    else:
+        for i in range(3):
+            pos[T, i] = tool_p0[T, i]
+            vel[T, i] = 0.0
+
+
+@njit(cache=True)
+def contact_forces(x, vhalf, dt_step, m_node, kdir, gdir, pr_node, pr_tool, pr_area, pr_elem,
+                   pr_dir, pr_kfac, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
+                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs):
+    """Penalty normal contact with Coulomb friction (elastic slip) on analytic planes.
+
+    Penalty per unit area k = factor · K_d / L_d of the element under the node (its
+    current tangent K_d in the material direction d closest to the tool normal, and
+    its length L_d = 1/√(2 Σ_a (B̄_a·d)²) in that direction): scaled to the softest
+    material that touches, following compaction stiffening. Tangential traction
+    t_T ← t_T − k_t Δs_T (Δs_T relative tangential slip of the last step, k_t = ratio·k),
+    then returned to |t_T| ≤ min(μ p, τ_max): elastic slip is |t_T|/k_t.
+    """
+    fcon[:] = 0.0
+    for j in range(pr_node.shape[0]):
+        i = pr_node[j]
+        T = pr_tool[j]
+        e = pr_elem[j]
+        d = pr_dir[j]
+        k = pr_kfac[j] * kdir[e, d] * math.sqrt(2.0 * gdir[e, d])
+        n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
+        g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
+             + (x[i, 2] - tool_pos[T, 2]) * n2)
+        omega2_pairs[j] = k * pr_area[j] / m_node[i]
+        if g >= 0.0:
+            pr_p[j] = 0.0
+            pr_tt[j, 0] = pr_tt[j, 1] = pr_tt[j, 2] = 0.0
+            pr_fc[j, 0] = pr_fc[j, 1] = pr_fc[j, 2] = 0.0
+            continue
+        p = -k * g
+        pr_p[j] = p
+        t0, t1, t2 = pr_tt[j, 0], pr_tt[j, 1], pr_tt[j, 2]
+        if update_friction:
+            kt = tool_ktr[T] * k
+            s0 = dt_step * (vhalf[i, 0] - tool_vel[T, 0])
+            s1 = dt_step * (vhalf[i, 1] - tool_vel[T, 1])
+            s2 = dt_step * (vhalf[i, 2] - tool_vel[T, 2])
+            t0 -= kt * s0
+            t1 -= kt * s1
+            t2 -= kt * s2
+        # keep it tangential, then the Coulomb / τ_max limit
+        tn = t0 * n0 + t1 * n1 + t2 * n2
+        t0, t1, t2 = t0 - tn * n0, t1 - tn * n1, t2 - tn * n2
+        lim = min(tool_mu[T] * p, tool_tau[T])
+        tm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+        if tm > lim:
+            s = lim / tm
+            t0, t1, t2 = t0 * s, t1 * s, t2 * s
+        pr_tt[j, 0], pr_tt[j, 1], pr_tt[j, 2] = t0, t1, t2
+        a = pr_area[j]
+        pr_fc[j, 0] = a * (p * n0 + t0)
+        pr_fc[j, 1] = a * (p * n1 + t1)
+        pr_fc[j, 2] = a * (p * n2 + t2)
+        fcon[i, 0] += pr_fc[j, 0]
+        fcon[i, 1] += pr_fc[j, 1]
+        fcon[i, 2] += pr_fc[j, 2]
+
+
+#: below this many elements the kernels run serially: a parallel launch costs more
+#: than a small mesh's whole step
+PARALLEL_MIN_ELEMENTS = 4000
+
+
+@njit(cache=True)
+def _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+                     mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
+                     fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):
+    for e in range(cells.shape[0]):
+        element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+                      mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
+                      rho, fe, sig, omega2, ehg, kdir, jac, work)
+    flat = fe.reshape(-1, 3)
+    for n in range(fint.shape[0]):
+        s0 = s1 = s2 = 0.0
+        for j in range(node_ptr[n], node_ptr[n + 1]):
+            i = node_ent[j]
+            s0 += flat[i, 0]
+            s1 += flat[i, 1]
+            s2 += flat[i, 2]
+        fint[n, 0], fint[n, 1], fint[n, 2] = s0, s1, s2
+
+
+@njit(parallel=True, cache=True)
+def _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+                       mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
+                       fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):
+    # each element writes only its own rows of fe; nodes gather through the CSR map
+    for e in prange(cells.shape[0]):
+        element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+                      mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
+                      rho, fe, sig, omega2, ehg, kdir, jac, work)
+    flat = fe.reshape(-1, 3)
+    for n in prange(fint.shape[0]):
+        s0 = s1 = s2 = 0.0
+        for j in range(node_ptr[n], node_ptr[n + 1]):
+            i = node_ent[j]
+            s0 += flat[i, 0]
+            s1 += flat[i, 1]
+            s2 += flat[i, 2]
+        fint[n, 0], fint[n, 1], fint[n, 2] = s0, s1, s2
+
+
+@njit(cache=True)
+def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools, hist,
+                   fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel):
+    """Element and contact forces at positions x and time t (tools moved to t)."""
+    (cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row, comp_kind,
+     comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, ehg, kdir, jac, work,
+     node_ptr, node_ent) = el
+    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_tt, pr_p, pr_fc) = ct
+    (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
+     tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
+    h_ptr, h_t, h_v = hist
+    if cells.shape[0] >= PARALLEL_MIN_ELEMENTS:
+        _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+                           mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
+                           rho, fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint)
+    else:
+        _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+                         mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
+                         rho, fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint)
+    for T in range(tool_p0.shape[0]):
+        tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
+                   h_ptr, h_t, h_v, tool_pos, tool_vel)
+    contact_forces(x, vhalf, dt_step, m_node, kdir, gdir, pr_node, pr_tool, pr_area, pr_elem,
+                   pr_dir, pr_kfac, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
+                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs)
+    for T in range(tool_p0.shape[0]):
+        tool_force[T, 0] = tool_force[T, 1] = tool_force[T, 2] = 0.0
+    for j in range(pr_node.shape[0]):
+        T = pr_tool[j]
+        for i in range(3):
+            tool_force[T, i] += pr_fc[j, i]
+
+
+@njit(cache=True)
+def critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_kfac, tool_mode, tool_mass,
+                    pr_elem, pr_dir, kdir, gdir):
+    """Largest ω² of the mesh: elements plus penalty springs (nodes and force tools)."""
+    wm = 0.0
+    for e in range(omega2.shape[0]):
+        wm = max(wm, omega2[e])
+    wc = 0.0
+    for j in range(omega2_pairs.shape[0]):
+        wc = max(wc, omega2_pairs[j])
+    nt = tool_mode.shape[0]
+    for T in range(nt):
+        if tool_mode[T] == 1:
+            ks = 0.0
+            for j in range(pr_tool.shape[0]):
+                if pr_tool[j] == T:
+                    e, d = pr_elem[j], pr_dir[j]
+                    ks += pr_kfac[j] * kdir[e, d] * math.sqrt(2.0 * gdir[e, d]) * pr_area[j]
+            wc = max(wc, ks / tool_mass[T])
+    return wm + wc
+
+
+@njit(cache=True)
+def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, tools, hist, bc,
+                 fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel, st, out_int):
+    """Advance from t to t_end; returns (status, t). See the module docstring.
+
+    ``ctrl`` = (safety factor, fixed step or 0, mass damping α, energy tolerance, time
+    tolerance). ``st`` is the float state (energies, last steps); ``out_int[0]`` gets the
+    offending element or node on failure.
+    """
+    safety, fixed_dt, alpha, etol, ttol = ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4]
+    (bc_node, bc_comp, bc_hist, bc_hkind, bcf_node, bcf_hist, bcf_share) = bc
+    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_tt, pr_p, pr_fc) = ct
+    (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
+     tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
+    h_ptr, h_t, h_v = hist
+    gdir, kdir, jac = el[4], el[22], el[23]
+    nn = x.shape[0]
+    nt = tool_p0.shape[0]
+    ftot = np.zeros((nn, 3))
+    vnew = np.zeros((nn, 3))
+    fbc = np.zeros((nn, 3))
+    tool_acc = np.zeros(nt)
+    steps = 0
+    while t < t_end - ttol:
+        if steps >= max_steps:
+            return MAX_STEPS, t
+        om2 = critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_kfac, tool_mode,
+                              tool_mass, pr_elem, pr_dir, kdir, gdir)
+        dt_crit = 2.0 / math.sqrt(om2) if om2 > 0 else 1e300
+        dt = fixed_dt if fixed_dt > 0 else safety * dt_crit
+        if t + dt > t_end - ttol:
+            dt = t_end - t
+        elif t + 1.5 * dt > t_end:     # avoid a sliver of a last step
+            dt = 0.5 * (t_end - t)
+        dt_prev = st[S_DT_PREV]
+        first = dt_prev == 0.0
+        dt_avg = 0.5 * (dt_prev + dt)
+        # loads at t: constant part, boundary force histories
+        fbc[:] = 0.0
+        for j in range(bcf_node.shape[0]):
+            fv = history_value(bcf_hist[j], h_ptr, h_t, h_v, t)
+            for i in range(3):
+                fbc[bcf_node[j], i] += bcf_share[j] * fv[i]
+        p_int = p_ext = p_con = p_damp = ke = 0.0
+        for n in range(nn):
+            m = m_node[n]
+            for i in range(3):
+                fd = alpha * m * vhalf[n, i]
+                f = fext[n, i] + fbc[n, i] + fcon[n, i] - fint[n, i] - fd
+                ftot[n, i] = f
+                vnew[n, i] = vhalf[n, i] + dt_avg * f / m
+        # prescribed components: velocity from the prescribed position at t + dt
+        p_reac = 0.0
+        for j in range(bc_node.shape[0]):
+            n, i = bc_node[j], bc_comp[j]
+            target = X[n, i]
+            if bc_hist[j] >= 0:
+                d, v = motion(bc_hist[j], bc_hkind[j], h_ptr, h_t, h_v, t + dt)
+                target += d[i]
+            vnew[n, i] = (target - x[n, i]) / dt
+            reac = m_node[n] * (vnew[n, i] - vhalf[n, i]) / dt_avg - ftot[n, i]
+            vn = vhalf[n, i] if first else 0.5 * (vhalf[n, i] + vnew[n, i])
+            p_reac += reac * vn
+        # powers at t with v^n = ½(v^{n−½} + v^{n+½})
+        for n in range(nn):
+            m = m_node[n]
+            for i in range(3):
+                vn = vhalf[n, i] if first else 0.5 * (vhalf[n, i] + vnew[n, i])
+                ke += 0.5 * m * vn * vn
+                p_int += fint[n, i] * vn
+                p_ext += (fext[n, i] + fbc[n, i]) * vn
+                p_damp += alpha * m * vhalf[n, i] * vn
+        for j in range(pr_node.shape[0]):
+            n, T = pr_node[j], pr_tool[j]
+            for i in range(3):
+                vn = vhalf[n, i] if first else 0.5 * (vhalf[n, i] + vnew[n, i])
+                p_con -= pr_fc[j, i] * (vn - tool_vel[T, i])
+        # tools: force-controlled ones integrate their own motion, others do work
+        p_tool = 0.0
+        for T in range(nt):
+            if tool_mode[T] == 1:
+                fpress = history_value(tool_fext[T], h_ptr, h_t, h_v, t)[0]
+                fn = (tool_force[T, 0] * tool_n[T, 0] + tool_force[T, 1] * tool_n[T, 1]
+                      + tool_force[T, 2] * tool_n[T, 2])
+                tool_acc[T] = (fpress - fn) / tool_mass[T] - alpha * tool_sdot[T]
+                sd_new = tool_sdot[T] + dt_avg * tool_acc[T]
+                sdn = tool_sdot[T] if first else 0.5 * (tool_sdot[T] + sd_new)
+                ke += 0.5 * tool_mass[T] * sdn * sdn
+                p_tool += fpress * sdn
+                p_damp += alpha * tool_mass[T] * tool_sdot[T] * sdn
+                tool_sdot[T] = sd_new
+            else:
+                for i in range(3):
+                    p_tool += tool_force[T, i] * tool_vel[T, i]
+        st[S_WINT] += p_int * dt_avg
+        st[S_WEXT] += (p_ext + p_reac + p_tool) * dt_avg
+        st[S_WTOOL] += p_tool * dt_avg
+        st[S_ECON] += p_con * dt_avg
+        st[S_EDAMP] += p_damp * dt_avg
+        st[S_KE] = ke
+        # update positions
+        for n in range(nn):
+            for i in range(3):
+                vhalf[n, i] = vnew[n, i]
+                x[n, i] += dt * vnew[n, i]
+        for T in range(nt):
+            if tool_mode[T] == 1:
+                tool_s[T] += dt * tool_sdot[T]
+        t = t + dt
+        steps += 1
+        st[S_DT_PREV] = dt
+        st[S_DT] = dt
+        st[S_DT_CRIT] = dt_crit
+        st[S_DT_MIN] = min(st[S_DT_MIN], dt)
+        st[S_DT_MAX] = max(st[S_DT_MAX], dt)
+        st[S_STEPS] += 1
+        compute_forces(t, dt, True, x, vhalf, m_node, el, ct, tools, hist, fint, fcon, omega2,
+                       omega2_pairs, tool_pos, tool_vel)
+        # failure checks: inverted elements, non-finite values, energy blow-up
+        for e in range(jac.shape[0]):
+            if not jac[e] > 0.0:
+                out_int[0] = e
+                return INVERTED, t
+        if not math.isfinite(ke) or not math.isfinite(p_int):
+            return NONFINITE, t
+        st[S_EHG] = 0.0
+        ehg = el[21]
+        for e in range(ehg.shape[0]):
+            st[S_EHG] += ehg[e]
+        bal = st[S_WEXT] + st[S_WMS] - (ke - st[S_KE0] + st[S_WINT] + st[S_ECON] + st[S_EDAMP])
+        scale = max(abs(st[S_WEXT]), ke, abs(st[S_WINT]), abs(st[S_ECON]), 1e-14)
+        if abs(bal) > etol * scale and ke > 0.5 * etol * scale:
+            return UNSTABLE, t
+    return OK, t

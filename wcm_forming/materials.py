@@ -1,0 +1,170 @@
+"""Membrane laws of the fabric skeleton and the per-element material tables.
+
+Stress is the second Piola–Kirchhoff stress S from the Green–Lagrange strain E,
+both in the reference material frame (fiber a, in-plane perpendicular b, stacking
+normal n; components 1, 2, 3). Frame-fixed S(E) laws are objective by construction:
+a rigid rotation changes neither E nor S. The transverse compaction law
+(:mod:`wcm_forming.compaction`) adds its own thickness term on top of the membrane
+law (see :mod:`wcm_forming.element`).
+
+Laws (registered in :data:`wcm_core.plugins.membrane_laws`):
+
+- ``linear-elastic``: isotropic Saint Venant–Kirchhoff, S = λ tr(E) I + 2μE;
+- ``orthotropic-elastic``: S = C : E with engineering constants in the material frame;
+- ``udncf``: a documented stand-in for Schirmaier et al.'s UD-NCF law, whose parameters
+  are not available. Fiber direction S11 = E1t·E11 in tension, E1c·E11 in compression
+  (buckling rovings); perpendicular S22 = E2·E22 + E2nl·E22³ (stitching, stiffening);
+  in-plane shear S12 = G12·γ + G12nl·γ³ with γ = 2E12 (shear locking); soft
+  out-of-plane shear S13 = G13·γ13, S23 = G23·γ23; no 33 term (the compaction law
+  carries the thickness direction). **Every default value is a placeholder to calibrate.**
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wcm_core.errors import SceneError
+from wcm_core.plugins import membrane_laws
+from wcm_core.schema import Float, Section
+
+KIND_LINEAR, KIND_ORTHOTROPIC, KIND_UDNCF = 0, 1, 2
+#: length of a parameter row of a membrane law
+N_PARAMS = 12
+
+
+class MembraneLaw:
+    """Base class; ``kernel_row()`` returns ``(kind, params row)`` for the element kernel."""
+
+    parameters = Section({})
+    kind = -1
+
+    def __init__(self, params, path="materials"):
+        self.params = dict(params)
+        self.path = path
+
+    def kernel_row(self):  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def small_strain_stiffness(self):
+        """6×6 Voigt stiffness at E = 0 (order 11, 22, 33, 12, 13, 23; engineering shear)."""
+        raise NotImplementedError  # pragma: no cover
+
+
+@membrane_laws.register("linear-elastic")
+class LinearElastic(MembraneLaw):
+    """Isotropic Saint Venant–Kirchhoff (verification law)."""
+
+    kind = KIND_LINEAR
+    parameters = Section({
+        "youngs_modulus": Float(1000.0, "Young's modulus E.", "MPa", gt=0),
+        "poisson_ratio": Float(0.0, "Poisson's ratio ν.", "1", gt=-1.0, lt=0.5),
+    })
+
+    def lame(self):
+        e, nu = self.params["youngs_modulus"], self.params["poisson_ratio"]
+        return e * nu / ((1 + nu) * (1 - 2 * nu)), e / (2 * (1 + nu))
+
+    def kernel_row(self):
+        row = np.zeros(N_PARAMS)
+        row[:2] = self.lame()
+        return self.kind, row
+
+    def small_strain_stiffness(self):
+        lam, mu = self.lame()
+        c = np.zeros((6, 6))
+        c[:3, :3] = lam
+        c[[0, 1, 2], [0, 1, 2]] += 2 * mu
+        c[[3, 4, 5], [3, 4, 5]] = mu
+        return c
+
+
+@membrane_laws.register("orthotropic-elastic")
+class OrthotropicElastic(MembraneLaw):
+    """Orthotropic Saint Venant–Kirchhoff in the material frame (verification law)."""
+
+    kind = KIND_ORTHOTROPIC
+    parameters = Section({
+        "E1": Float(1000.0, "Modulus along the fiber a.", "MPa", gt=0),
+        "E2": Float(100.0, "Modulus along the in-plane perpendicular b.", "MPa", gt=0),
+        "E3": Float(100.0, "Modulus along the stacking normal n.", "MPa", gt=0),
+        "nu12": Float(0.0, "Poisson's ratio ν12.", "1", gt=-1, lt=1),
+        "nu13": Float(0.0, "Poisson's ratio ν13.", "1", gt=-1, lt=1),
+        "nu23": Float(0.0, "Poisson's ratio ν23.", "1", gt=-1, lt=1),
+        "G12": Float(50.0, "Shear modulus in the a–b plane.", "MPa", gt=0),
+        "G13": Float(50.0, "Shear modulus in the a–n plane.", "MPa", gt=0),
+        "G23": Float(50.0, "Shear modulus in the b–n plane.", "MPa", gt=0),
+    })
+
+    def normal_stiffness(self):
+        p = self.params
+        e1, e2, e3 = p["E1"], p["E2"], p["E3"]
+        s = np.array([[1 / e1, -p["nu12"] / e1, -p["nu13"] / e1],
+                      [-p["nu12"] / e1, 1 / e2, -p["nu23"] / e2],
+                      [-p["nu13"] / e1, -p["nu23"] / e2, 1 / e3]])
+        if np.any(np.linalg.eigvalsh(s) <= 0):
+            raise SceneError([(f"{self.path}.membrane", "orthotropic constants are not "
+                               "positive definite (check the Poisson's ratios against "
+                               "ν_ij² < E_i/E_j)")])
+        return np.linalg.inv(s)
+
+    def kernel_row(self):
+        c = self.normal_stiffness()
+        p = self.params
+        row = np.zeros(N_PARAMS)
+        row[:9] = [c[0, 0], c[1, 1], c[2, 2], c[0, 1], c[0, 2], c[1, 2], p["G12"], p["G13"],
+                   p["G23"]]
+        return self.kind, row
+
+    def small_strain_stiffness(self):
+        c = np.zeros((6, 6))
+        c[:3, :3] = self.normal_stiffness()
+        p = self.params
+        c[3, 3], c[4, 4], c[5, 5] = p["G12"], p["G13"], p["G23"]
+        return c
+
+
+@membrane_laws.register("udncf")
+class UDNCF(MembraneLaw):
+    """UD non-crimp fabric: stiff fiber tension, soft compression, soft nonlinear rest.
+
+    Placeholder defaults (to calibrate against bias-extension, picture-frame and
+    tensile tests of the actual fabric): fiber tension 2·10⁴ MPa (about 10 % of a
+    carbon fiber modulus times φ, for a dry bundle that straightens first), fiber
+    compression 10 MPa, perpendicular 1 MPa (DESIGN §3.4), in-plane shear 0.2 MPa,
+    out-of-plane shear 0.05 MPa.
+    """
+
+    kind = KIND_UDNCF
+    parameters = Section({
+        "E1_tension": Float(2.0e4, "Fiber direction, tension (placeholder).", "MPa", gt=0),
+        "E1_compression": Float(10.0, "Fiber direction, compression: rovings buckle "
+                                "(placeholder).", "MPa", gt=0),
+        "E2": Float(1.0, "In-plane perpendicular, initial (placeholder).", "MPa", gt=0),
+        "E2_cubic": Float(50.0, "Perpendicular cubic stiffening: S22 = E2·E + E2_cubic·E³ "
+                          "(placeholder).", "MPa", ge=0),
+        "G12": Float(0.2, "In-plane shear, initial (placeholder).", "MPa", gt=0),
+        "G12_cubic": Float(5.0, "In-plane shear locking: S12 = G12·γ + G12_cubic·γ³ "
+                           "(placeholder).", "MPa", ge=0),
+        "G13": Float(0.05, "Out-of-plane shear a–n (placeholder).", "MPa", gt=0),
+        "G23": Float(0.05, "Out-of-plane shear b–n (placeholder).", "MPa", gt=0),
+    })
+
+    def kernel_row(self):
+        p = self.params
+        row = np.zeros(N_PARAMS)
+        row[:8] = [p["E1_tension"], p["E1_compression"], p["E2"], p["E2_cubic"], p["G12"],
+                   p["G12_cubic"], p["G13"], p["G23"]]
+        return self.kind, row
+
+    def small_strain_stiffness(self):
+        p = self.params
+        return np.diag([p["E1_tension"], p["E2"], 0.0, p["G12"], p["G13"], p["G23"]])
+
+
+def make_membrane_law(spec, path):
+    cls = membrane_laws.get(spec["law"])
+    law = cls({k: v for k, v in spec.items() if k != "law"}, path)
+    if not hasattr(law, "kernel_row"):
+        raise SceneError([(f"{path}.law", f"membrane law '{spec['law']}' has no kernel_row(); "
+                           "the explicit kernel cannot evaluate it")])
+    return law
