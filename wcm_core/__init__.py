@@ -5,6 +5,7 @@
 True
 """
 
+from . import motion  # noqa: F401  (registers the [motion] submodel)
 from .driver import CouplingScheme, RunResult, Simulation, run
 from .errors import MeshError, PluginError, RegistryError, RunError, SceneError, WcmError
 from .mesh import Mesh, stack_mesh

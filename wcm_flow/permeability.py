@@ -10,10 +10,9 @@ with ``permeability = {law = "name", ...}``. All permeabilities are in mm².
 Examples
 --------
 >>> import numpy as np
->>> law = ExponentialLaw(ExponentialLaw.parameters.check({}, "", None))
->>> k = law.principal(np.array([0.5]))
+>>> k = make_law("exponential").principal(np.array([0.5]))
 >>> [f"{v[0]:.3e}" for v in k]
-['2.196e-05', '6.319e-06', '3.718e-07']
+['2.204e-05', '6.342e-06', '3.718e-07']
 """
 
 from __future__ import annotations
@@ -24,7 +23,7 @@ import numpy as np
 
 from wcm_core.errors import RunError
 from wcm_core.plugins import permeability_laws
-from wcm_core.schema import Choice, Float, Section
+from wcm_core.schema import Choice, Float, Section, validate
 
 _K = {"units": "mm²", "gt": 0.0}
 
@@ -127,9 +126,16 @@ class GebartLaw(PermeabilityLaw):
 
 
 def make_law(spec):
-    """The law object of a validated ``{law = name, ...}`` table."""
+    """The law object of a ``{law = name, ...}`` table (parameters validated, defaults in).
+
+    >>> float(make_law({"law": "constant", "K1": 1e-5}).principal(0.5)[2])
+    1e-05
+    """
+    if isinstance(spec, str):
+        spec = {"law": spec}
     cls = permeability_laws.get(spec["law"])
-    return cls({k: v for k, v in spec.items() if k != "law"})
+    params = {k: v for k, v in spec.items() if k != "law" and v is not None}
+    return cls(validate(cls.parameters, params, path="permeability"))
 
 
 def permeability_tensors(law, phi, frames):

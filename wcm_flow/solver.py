@@ -67,9 +67,16 @@ class DirectSolver:
         self.params = params
         self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0}
 
-    def solve(self, A, b, x0=None):
+    def solve(self, A, b, x0=None, free=None):
+        """Solve ``A x = b``; with ``free`` given, the other rows are identity rows of the
+        Dirichlet elimination and only the free block is factorised."""
         t0 = time.perf_counter()
-        x = spla.spsolve(A.tocsc(), b)
+        if free is None:
+            x = spla.spsolve(A.tocsc(), b)
+        else:
+            x = b / A.diagonal()
+            idx = np.flatnonzero(free)
+            x[idx] = spla.spsolve(A[idx][:, idx].tocsc(), b[idx])
         r = np.linalg.norm(A @ x - b)
         nb = np.linalg.norm(b)
         self.stats.update(iterations=0, residual=float(r / nb) if nb > 0 else float(r),
@@ -109,11 +116,15 @@ class AMGSolver:
         import pyamg
 
         p = self.params
+        # evolution with the D_A projection copes with thin elements whose strong
+        # through-thickness coupling the symmetric measure misreads (Q1 anisotropy puts
+        # large positive off-diagonals in the matrix); it costs a slower setup
         strength = (("symmetric", {"theta": p["theta"]}) if p["strength"] == "symmetric"
-                    else ("evolution", {"k": 2, "proj_type": "l2", "epsilon": 4.0}))
+                    else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 2.0}))
         t0 = time.perf_counter()
         self.ml = pyamg.smoothed_aggregation_solver(A, B=np.ones((A.shape[0], 1)),
-                                                    strength=strength, max_coarse=500)
+                                                    strength=strength, max_coarse=500,
+                                                    coarse_solver="splu")
         self.stats["setup_time"] = time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.base_iterations = None
@@ -127,14 +138,19 @@ class AMGSolver:
                                   M=self.ml.aspreconditioner(cycle="V"), residuals=res)
         return x, info, res
 
-    def solve(self, A, b, x0=None):
-        """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``."""
+    def solve(self, A, b, x0=None, free=None):
+        """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``.
+
+        ``free`` is accepted for the interface of :class:`DirectSolver` and not used: the
+        full-size system keeps the hierarchy reusable."""
         self.stats["setup_time"] = 0.0
         self.stats["rebuilt"] = False
         nb = np.linalg.norm(b)
         if nb == 0.0:
             self.stats.update(iterations=0, residual=0.0, solve_time=0.0)
             return np.zeros_like(b)
+        if self.ml is not None and len(self.ml.levels) == 1:
+            self.ml = None  # a one-level hierarchy is a direct coarse solve: nothing to reuse
         fresh = self.ml is None
         if fresh:
             self._build(A)

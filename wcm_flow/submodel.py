@@ -179,6 +179,7 @@ class FlowSubmodel(Submodel):
             self.rho_g = p["resin_density"] * np.asarray(registry.read("gravity"), dtype=float)
         self._rigid = not registry.has("coordinates")
         self._cache = None
+        self._last = None      # (system key, pressure) of the last solve on a rigid preform
         self.stats = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
                       "amg_rebuilds": 0, "residual": 0.0, "assembly_time": 0.0,
                       "solve_time": 0.0}
@@ -292,12 +293,21 @@ class FlowSubmodel(Submodel):
                         f"pressure inlet: the pressure is undetermined (singular system)",
                         {"t": t + tau})
                 b = g - s + q_in
-                data, rhs = _solver.apply_dirichlet(self.pattern, asm.data, b, fixed, p_in)
-                x0 = np.where(fixed, p_in, self.p)
-                p = self.solver.solve(self.pattern.matrix(data), rhs, x0)
-                p[fixed] = p_in[fixed]
-                ss = self.solver.stats
-                st["solves"] += 1
+                key = (fixed, p_in, b)
+                if self._rigid and self._last is not None and all(
+                        np.array_equal(u, v) for u, v in zip(key, self._last[0])):
+                    p = self._last[1].copy()      # same system as the last solve
+                    ss = {"iterations": 0, "residual": 0.0, "solve_time": 0.0,
+                          "setup_time": 0.0}
+                else:
+                    data, rhs = _solver.apply_dirichlet(self.pattern, asm.data, b, fixed, p_in)
+                    x0 = np.where(fixed, p_in, self.p)
+                    p = self.solver.solve(self.pattern.matrix(data), rhs, x0, free=free)
+                    p[fixed] = p_in[fixed]
+                    ss = self.solver.stats
+                    st["solves"] += 1
+                    self._last = ((fixed.copy(), p_in.copy(), np.array(b, copy=True)),
+                                  p.copy())
                 st["cg_iterations"] += ss["iterations"]
                 st["cg_iterations_max"] = max(st["cg_iterations_max"], ss["iterations"])
                 st["amg_rebuilds"] += int(ss.get("rebuilt", False))

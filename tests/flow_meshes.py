@@ -1,0 +1,70 @@
+"""Meshes for the flow tests that the stack generator cannot make (a plate with a hole)."""
+
+import numpy as np
+
+from wcm_core import Mesh
+from wcm_core.mesh import frames_from_angles
+
+
+def polar_plate(r0, r_out, n_rings, n_theta, thickness=1.0, quarter=False, scale=(1.0, 1.0),
+                rotate=0.0, fiber_angle=0.0):
+    """One-element-thick plate around a hole, on a (scaled, rotated) polar grid.
+
+    Rings ρ_i grow geometrically from ``r0`` to ``r_out``; points are
+    R(rotate) · (sx ρ cos θ, sy ρ sin θ), so ``scale`` = (sx, sy) gives an elliptical hole
+    and elliptical rings. Node set ``hole`` holds the nodes of the inner ring; the
+    elements carry ``fiber_angle`` (degrees from x).
+    """
+    rho = r0 * (r_out / r0) ** (np.arange(n_rings + 1) / n_rings)
+    span = 0.5 * np.pi if quarter else 2.0 * np.pi
+    nt = n_theta + 1 if quarter else n_theta
+    th = np.arange(nt) * span / n_theta
+    R, T, Z = np.meshgrid(rho, th, [0.0, thickness], indexing="ij")
+    x, y = scale[0] * R * np.cos(T), scale[1] * R * np.sin(T)
+    c, s = np.cos(np.radians(rotate)), np.sin(np.radians(rotate))
+    pts = np.stack([c * x - s * y, s * x + c * y, Z], axis=-1).reshape(-1, 3)
+
+    def nid(i, j, k):
+        return (i * nt + j % nt) * 2 + k
+
+    ii, jj = np.meshgrid(np.arange(n_rings), np.arange(n_theta), indexing="ij")
+    ii, jj = ii.ravel(), jj.ravel()
+    cells = np.stack([nid(ii, jj, 0), nid(ii + 1, jj, 0), nid(ii + 1, jj + 1, 0),
+                      nid(ii, jj + 1, 0), nid(ii, jj, 1), nid(ii + 1, jj, 1),
+                      nid(ii + 1, jj + 1, 1), nid(ii, jj + 1, 1)], axis=1)
+    m = len(cells)
+    mesh = Mesh(pts, cells, frames=frames_from_angles(np.full(m, fiber_angle)))
+    mesh.add_node_set("hole", np.arange(nt * 2))
+    mesh.add_node_set("rim", np.arange(n_rings * nt * 2, (n_rings + 1) * nt * 2))
+    mesh.check_jacobians()
+    return mesh
+
+
+def flow_model(mesh, flow, phi0=0.5, gravity=None):
+    """A flow submodel on ``mesh`` with the core fields published, outside the driver.
+
+    For meshes the scene generator cannot make; ``flow`` is the ``[flow]`` table.
+    """
+    from wcm_core.registry import FieldRegistry
+    from wcm_core.schema import validate
+    from wcm_flow import FlowSubmodel
+
+    params = validate(FlowSubmodel.schema, flow)
+    reg = FieldRegistry(mesh.n_nodes, mesh.n_elements)
+    reg.declare("reference_coordinates", "node", (3,), "mm", "core")
+    reg.publish("reference_coordinates", mesh.points, "core")
+    reg.declare("initial_fiber_volume_content", "element", (), "1", "core")
+    reg.publish("initial_fiber_volume_content", np.full(mesh.n_elements, phi0), "core")
+    reg.declare("material_frame_reference", "element", (3, 3), "1", "core")
+    reg.publish("material_frame_reference", mesh.frames, "core")
+    if gravity is not None:
+        reg.declare("gravity", "global", (3,), "mm/s^2", "core")
+        reg.publish("gravity", np.asarray(gravity, dtype=float), "core")
+    model = FlowSubmodel(params, None)
+    problems = model.check_scene(mesh)
+    if problems:
+        from wcm_core.errors import SceneError
+
+        raise SceneError(problems)
+    model.setup(reg, mesh)
+    return model, reg
