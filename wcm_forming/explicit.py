@@ -15,7 +15,8 @@ v^n = ½(v^{n−½} + v^{n+½}) (the trapezoidal rule of Belytschko's energy bal
 internal work (element + hourglass), external work (loads, gravity, prescribed-motion
 reactions, tools), contact work (penalty storage + friction dissipation, taken on the
 relative velocity between node and tool) and damping. A balance error above half of
-the largest energy stops the run: that is what an unstable step looks like.
+the largest energy (after the first 50 steps) stops the run: that is what an unstable
+step looks like.
 """
 
 from __future__ import annotations
@@ -308,10 +309,9 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
                               tool_mass, pr_elem, pr_dir, kdir, gdir)
         dt_crit = 2.0 / math.sqrt(om2) if om2 > 0 else 1e300
         dt = fixed_dt if fixed_dt > 0 else safety * dt_crit
-        if t + dt > t_end - ttol:
-            dt = t_end - t
-        elif t + 1.5 * dt > t_end:     # avoid a sliver of a last step
-            dt = 0.5 * (t_end - t)
+        # equal steps to the end of the coupling step (no sliver of a last step)
+        rest = t_end - t
+        dt = rest / math.ceil(rest / dt * (1.0 - 1e-12))
         dt_prev = st[S_DT_PREV]
         first = dt_prev == 0.0
         dt_avg = 0.5 * (dt_prev + dt)
@@ -409,6 +409,7 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
             st[S_EHG] += ehg[e]
         bal = st[S_WEXT] + st[S_WMS] - (ke - st[S_KE0] + st[S_WINT] + st[S_ECON] + st[S_EDAMP])
         scale = max(abs(st[S_WEXT]), ke, abs(st[S_WINT]), abs(st[S_ECON]), 1e-14)
-        if abs(bal) > etol * scale and ke > 0.5 * etol * scale:
+        # (not in the first steps: a velocity jump at t = 0 has an O(1) start-up error)
+        if st[S_STEPS] > 50 and abs(bal) > etol * scale and ke > 0.5 * etol * scale:
             return UNSTABLE, t
     return OK, t
