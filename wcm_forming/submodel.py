@@ -247,29 +247,29 @@ class FormingSubmodel(Submodel):
         names = [t["name"] for t in self.tools]
         for name in {n for n in names if names.count(n) > 1}:
             problems.append(("tools", f"tool name '{name}' is used twice"))
+        # holding a component twice is fine; moving it and anything else is contradictory
         held = {}
         for i, b in enumerate(self.boundary):
             if not mesh.has_region(b["region"]):
                 continue
-            comps = set()
-            if b["fix"]:
-                comps = {"x", "y", "z"}
-            comps |= set(b["pin"])
-            if b["velocity"] is not None or b["displacement"] is not None:
-                comps |= set(b["components"])
+            hold = set(b["pin"]) | ({"x", "y", "z"} if b["fix"] else set())
+            move = set(b["components"]) if (b["velocity"] is not None
+                                            or b["displacement"] is not None) else set()
+            clash = None
             for node in mesh.region_nodes(b["region"]):
-                for c in comps:
+                for c, moving in [(c, False) for c in hold] + [(c, True) for c in move]:
                     key = (int(node), c)
-                    j = held.get(key)
-                    if j is not None and j != i:
-                        problems.append((f"boundary[{i}]", f"component {c} of node {node} is "
-                                         f"already prescribed by boundary[{j}] "
-                                         "(contradictory conditions)"))
-                        break
-                    held[key] = i
-                else:
-                    continue
-                break
+                    old = held.get(key)
+                    if old is not None and old[0] != i and (moving or old[1]):
+                        clash = (c, int(node), old[0])
+                    held[key] = (i, moving or (old is not None and old[1]))
+                if clash:
+                    break
+            if clash:
+                c, node, j = clash
+                problems.append((f"boundary[{i}]", f"component {c} of node {node} is also "
+                                 f"prescribed by boundary[{j}] and one of them moves it "
+                                 "(contradictory conditions)"))
         return problems
 
     # -- set-up ---------------------------------------------------------------------
