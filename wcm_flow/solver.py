@@ -21,9 +21,13 @@ import time
 
 import numpy as np
 import scipy.sparse.linalg as spla
+from pyamg.relaxation.smoothing import change_smoothers
 
 from wcm_core.errors import RunError
 from wcm_core.schema import Choice, Float, Int, Section
+
+#: symmetric Gauss-Seidel keeps the V-cycle symmetric (required by CG)
+SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
 
 SCHEMA = Section({
     "kind": Choice(("amg", "direct"), "amg", "Pressure solver: pyamg smoothed-aggregation "
@@ -96,8 +100,8 @@ class DirectSolver:
 class AMGSolver:
     """CG preconditioned by a reusable pyamg smoothed-aggregation hierarchy.
 
-    Reuse rule: the hierarchy built for one matrix preconditions the next ones
-    (``change_solve_matrix`` swaps the fine-level matrix and its smoother) until a solve
+    Reuse rule: the hierarchy built for one matrix preconditions the next ones (the
+    fine-level matrix and its smoother are swapped, the coarse levels kept) until a solve
     needs more than ``rebuild_factor`` × the iterations of the first solve after the
     last rebuild, or fails to converge; then it is rebuilt (and a failed solve retried).
     A solve that fails on a fresh hierarchy raises a RunError with the residual history.
@@ -124,7 +128,9 @@ class AMGSolver:
         t0 = time.perf_counter()
         self.ml = pyamg.smoothed_aggregation_solver(A, B=np.ones((A.shape[0], 1)),
                                                     strength=strength, max_coarse=500,
-                                                    coarse_solver="splu")
+                                                    coarse_solver="splu",
+                                                    presmoother=SMOOTHER,
+                                                    postsmoother=SMOOTHER)
         self.stats["setup_time"] = time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.base_iterations = None
@@ -156,7 +162,11 @@ class AMGSolver:
             self._build(A)
             self.stats["rebuilt"] = True
         else:
-            self.ml.change_solve_matrix(A)
+            # MultilevelSolver.change_solve_matrix rebuilds the smoothers with their default
+            # (forward) sweep: the preconditioner turns non-symmetric and CG stalls. Swap
+            # the fine matrix and set the symmetric smoothers again instead.
+            self.ml.levels[0].A = A
+            change_smoothers(self.ml, SMOOTHER, SMOOTHER)
         t0 = time.perf_counter()
         x, info, res = self._cg(A, b, x0)
         if info != 0 and not fresh:  # stale hierarchy: rebuild and retry once
