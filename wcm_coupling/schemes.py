@@ -230,8 +230,14 @@ class StrongCoupling(_Coupled):
                 self.solid.restore(states[0])
                 self.fluid.restore(states[1])
             reg.publish("external_force", self._force(p), "coupling")
-            self.solid.advance(t, dt)
-            self.fluid.advance(t, dt)
+            try:
+                self.solid.advance(t, dt)
+                self.fluid.advance(t, dt)
+            except RunError as exc:
+                # an iterate far from the solution may be unphysical (inverted elements,
+                # resin drawn out of a vent): a symptom of divergence, reported as such
+                history.append((math.inf, math.inf))
+                return False, k, history, f"a submodel failed on iterate {k}: {exc}"
             pt = np.array(reg.read("pressure"))
             res = pt - p
             r_abs = float(np.linalg.norm(res)) / math.sqrt(n)

@@ -1,0 +1,85 @@
+"""Scene builders of the coupled tests (plain dicts)."""
+
+import json
+import os
+
+import numpy as np
+
+from wcm_core import Simulation
+
+REFS = os.path.join(os.path.dirname(__file__), "refs")
+NO_OUTPUT = {"vtu": False, "plots": False}
+
+
+def ref(name):
+    with open(os.path.join(REFS, f"{name}.json")) as fh:
+        return json.load(fh)
+
+
+def oedometer_pins():
+    return [{"region": "left", "pin": ["x"]}, {"region": "right", "pin": ["x"]},
+            {"region": "front", "pin": ["y"]}, {"region": "back", "pin": ["y"]}]
+
+
+def terzaghi_scene(relaxation="iqn-ils", omega=None, nz=10, end=5.0, dt=0.05, p0=0.002,
+                   k=1e-6, scheme="strong", fixed_stress=None, rtol=1e-5, max_it=60,
+                   modulus=1.0):
+    """The column of refs/terzaghi: H = 10 mm, M = 1 MPa, k = 1e-6 mm², μ = 1e-7 MPa·s.
+
+    The load p0 (on a 1 × 1 mm column, so the top force is p0 N) is small (strain
+    p0/M = 0.2 %) so that the large-deformation model matches the small-strain series;
+    the series is linear in p0, so p/p0 and s/(p0 H/M) are compared.
+    """
+    relax = {"name": relaxation}
+    if omega is not None:
+        relax["omega"] = omega
+    sub = {"max": max_it, "rtol": rtol, "atol": 1e-14, "relaxation": relax}
+    if fixed_stress is not None:
+        sub["fixed_stress"] = fixed_stress
+    coupling = {"scheme": scheme}
+    if scheme == "strong":
+        coupling["subiterations"] = sub
+    return {
+        "scene": {"name": "terzaghi"},
+        "time": {"end": end, "step": dt},
+        "mesh": {"size": [1.0, 1.0], "elements": [1, 1],
+                 "plies": {"count": 1, "thickness": 10.0, "elements_through": nz}},
+        "preform": {"fiber_volume_content": 0.5},
+        "materials": {"column": {"membrane": {"law": "linear-elastic",
+                                              "youngs_modulus": modulus,
+                                              "poisson_ratio": 0.0}}},
+        "boundary": oedometer_pins() + [{"region": "bottom", "pin": ["z"]},
+                                        {"region": "top", "force": [0.0, 0.0, -p0]}],
+        "forming": {"damping": 2000.0, "mass_scaling": {"type": "uniform", "target_dt": 1e-5}},
+        "flow": {"viscosity": 1e-7, "permeability": {"law": "constant", "K1": k},
+                 "vents": ["top"], "initial_fill": ["all"], "solver": {"kind": "direct"}},
+        "coupling": coupling,
+        "output": NO_OUTPUT,
+    }
+
+
+def column_nodes(mesh):
+    """Node ids of the column edge x = y = 0, top first, and their depth z_ref/H."""
+    p = mesh.points
+    col = np.flatnonzero((p[:, 0] == 0.0) & (p[:, 1] == 0.0))
+    col = col[np.argsort(-p[col, 2])]
+    return col, (10.0 - p[col, 2]) / 10.0
+
+
+def run_terzaghi(scene, tv=(0.05, 0.2, 0.5), p0=0.002):
+    """Run and return {T_v: (max |p/p0 − ref|, settlement/(p0 H/M), ref U)} and the summary."""
+    r = ref("terzaghi")
+    profiles = {round(q["T_v"], 6): q for q in r["profiles"]}
+    U = {round(u["T_v"], 6): u["U"] for u in r["U"]}
+    sim = Simulation(scene)
+    col, depth = column_nodes(sim.mesh)
+    out = {}
+    while not sim.done:
+        sim.step()
+        T = round(sim.t / 10.0, 6)   # T_v = c_v t / H² with c_v = 10 mm²/s
+        if T in tv:
+            p = np.asarray(sim.registry.read("pressure"))[col] / p0
+            pref = np.interp(depth, r["z_over_H"], profiles[T]["p_over_p0"])
+            s = -float(np.asarray(sim.registry.read("displacement"))[col[0], 2]) / (p0 * 10.0)
+            out[T] = (float(np.max(np.abs(p - pref))), s, U[T])
+    return out, sim.finish()
