@@ -131,7 +131,7 @@ class AMGSolver:
                                                     coarse_solver="splu",
                                                     presmoother=SMOOTHER,
                                                     postsmoother=SMOOTHER)
-        self.stats["setup_time"] = time.perf_counter() - t0
+        self.stats["setup_time"] += time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.base_iterations = None
 
@@ -162,15 +162,19 @@ class AMGSolver:
             self._build(A)
             self.stats["rebuilt"] = True
         else:
+            t0 = time.perf_counter()
             # MultilevelSolver.change_solve_matrix rebuilds the smoothers with their default
             # (forward) sweep: the preconditioner turns non-symmetric and CG stalls. Swap
             # the fine matrix and set the symmetric smoothers again instead.
             self.ml.levels[0].A = A
             change_smoothers(self.ml, SMOOTHER, SMOOTHER)
+            self.stats["setup_time"] += time.perf_counter() - t0
         t0 = time.perf_counter()
         x, info, res = self._cg(A, b, x0)
         if info != 0 and not fresh:  # stale hierarchy: rebuild and retry once
+            t1 = time.perf_counter()
             self._build(A)
+            t0 += time.perf_counter() - t1     # the rebuild counts as setup, not solve
             self.stats["rebuilt"] = True
             x, info, res = self._cg(A, b, x0)
         self.stats["solve_time"] = time.perf_counter() - t0

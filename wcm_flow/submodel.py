@@ -180,9 +180,10 @@ class FlowSubmodel(Submodel):
         self._rigid = not registry.has("coordinates")
         self._cache = None
         self._last = None      # (system key, pressure) of the last solve on a rigid preform
+        self._p_prev, self._dt_prev = None, None   # for the extrapolated CG start
         self.stats = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
-                      "amg_rebuilds": 0, "residual": 0.0, "assembly_time": 0.0,
-                      "solve_time": 0.0}
+                      "amg_rebuilds": 0, "residual": 0.0}
+        self._reset_timings()
         geo = self._assemble()
         n = mesh.n_nodes
         self.t = 0.0
@@ -191,6 +192,7 @@ class FlowSubmodel(Submodel):
         self.initial = float(self.resin.sum())
         self.injected = float((self.pore_old - self.resin)[self.pin].sum())
         self.resin[self.pin] = self.pore_old[self.pin]   # inlets hold resin from t = 0+
+        self.filled = self.resin >= (1.0 - p["fill_tolerance"]) * self.pore_old
         self.vented = 0.0
         self.p = np.zeros(n)
         self.p[self.pin] = self._inlet_pressure(0.0)[self.pin]
@@ -217,13 +219,21 @@ class FlowSubmodel(Submodel):
         t0 = time.perf_counter()
         x, phi, frames = self._geometry()
         kmu = permeability_tensors(self.law, phi, frames) / self.params["viscosity"]
+        t1 = time.perf_counter()
         asm = self.pattern.assemble(x, kmu, phi, self.rho_g)
+        self.timings["geometry"] += t1 - t0
+        self.timings["assembly"] += time.perf_counter() - t1
         geo = {"x": x, "kmu": kmu, "asm": asm}
         geo["q_dist"] = self._inlet_distribution(x, asm)
-        self.stats["assembly_time"] = time.perf_counter() - t0
         if self._rigid:
             self._cache = geo
         return geo
+
+    def _reset_timings(self):
+        """Wall-clock breakdown of the last coupling step (s); read by benchmarks, never
+        written to history.csv (outputs stay deterministic)."""
+        self.timings = dict.fromkeys(("geometry", "assembly", "boundary", "amg_setup",
+                                      "solve", "update"), 0.0)
 
     def _inlet_distribution(self, x, asm):
         """Per flow-rate inlet: nodal weights summing to one (face area or node volume)."""
@@ -254,6 +264,13 @@ class FlowSubmodel(Submodel):
                 q += evaluate_history(inl["spec"]["flow_rate"], t) * w
         return q
 
+    def _guess(self, dt, tau):
+        """Initial CG guess: the pressure extrapolated linearly from the last two steps
+        (first sub-step of a step on a moving mesh), else the last pressure."""
+        if tau == 0.0 and self._p_prev is not None and not self._rigid:
+            return self.p + (self.p - self._p_prev) * (dt / self._dt_prev)
+        return self.p
+
     def _gravity_load(self, asm, filled):
         """Nodal gravity load of the wet elements (all eight nodes filled)."""
         if asm.gravity is None:
@@ -264,7 +281,9 @@ class FlowSubmodel(Submodel):
 
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):
+        self._reset_timings()
         geo = self._assemble()
+        tu = time.perf_counter()
         asm = geo["asm"]
         A = self.pattern.matrix(asm.data)
         pore_new = asm.pore_volume
@@ -276,13 +295,16 @@ class FlowSubmodel(Submodel):
         p_in = self._inlet_pressure(t1)       # backward Euler: boundary data at t + Δt
         q_in = self._inlet_flow(geo, t1)
         tol = self.params["fill_tolerance"]
+        p_start = self.p.copy()
         tau = 0.0
         st = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
-              "amg_rebuilds": 0, "residual": 0.0, "solve_time": 0.0,
-              "assembly_time": self.stats["assembly_time"] if not self._rigid else 0.0}
+              "amg_rebuilds": 0, "residual": 0.0}
         while True:
             pore = self.pore_old + s * tau
-            filled = self.resin >= (1.0 - tol) * pore
+            # once filled, a control volume stays filled (desaturation is not modelled): a
+            # solver residual that leaves R a hair below P must not reopen a front
+            self.filled |= self.resin >= (1.0 - tol) * pore
+            filled = self.filled
             fixed = ~filled | self.vent | self.pin
             free = ~fixed
             g = self._gravity_load(asm, filled)
@@ -297,12 +319,15 @@ class FlowSubmodel(Submodel):
                 if self._rigid and self._last is not None and all(
                         np.array_equal(u, v) for u, v in zip(key, self._last[0])):
                     p = self._last[1].copy()      # same system as the last solve
-                    ss = {"iterations": 0, "residual": 0.0, "solve_time": 0.0,
-                          "setup_time": 0.0}
+                    ss = {"iterations": 0, "residual": 0.0}
                 else:
+                    tb = time.perf_counter()
                     data, rhs = _solver.apply_dirichlet(self.pattern, asm.data, b, fixed, p_in)
-                    x0 = np.where(fixed, p_in, self.p)
+                    x0 = np.where(fixed, p_in, self._guess(dt, tau))
+                    self.timings["boundary"] += time.perf_counter() - tb
                     p = self.solver.solve(self.pattern.matrix(data), rhs, x0, free=free)
+                    self.timings["amg_setup"] += self.solver.stats["setup_time"]
+                    self.timings["solve"] += self.solver.stats["solve_time"]
                     p[fixed] = p_in[fixed]
                     ss = self.solver.stats
                     st["solves"] += 1
@@ -312,7 +337,6 @@ class FlowSubmodel(Submodel):
                 st["cg_iterations_max"] = max(st["cg_iterations_max"], ss["iterations"])
                 st["amg_rebuilds"] += int(ss.get("rebuilt", False))
                 st["residual"] = max(st["residual"], ss["residual"])
-                st["solve_time"] += ss["solve_time"] + ss["setup_time"]
             else:
                 p = np.where(self.pin, p_in, 0.0)
             inflow = g - A @ p + q_in           # net resin inflow per node (mm³/s)
@@ -346,13 +370,15 @@ class FlowSubmodel(Submodel):
             if tau >= dt:
                 break
         self.pore_old = pore_new.copy()
+        self._p_prev, self._dt_prev = p_start, dt
         self.t = t1
         self.stats = st
         for k in ("substeps", "solves", "cg_iterations"):
             self.totals[k] += st[k]
         self.totals["coupling_steps"] += 1
-        self._geo = geo
         self._publish(geo)
+        spent = sum(v for k, v in self.timings.items() if k not in ("geometry", "assembly"))
+        self.timings["update"] = time.perf_counter() - tu - spent
 
     # -- output -------------------------------------------------------------------------
     def _publish(self, geo=None):
@@ -422,15 +448,18 @@ class FlowSubmodel(Submodel):
     # -- sub-iterations and restart -----------------------------------------------------
     def snapshot(self):
         return {"t": self.t, "resin": self.resin.copy(), "p": self.p.copy(),
+                "filled": self.filled.copy(),
                 "pore_old": self.pore_old.copy(), "vented": self.vented,
                 "injected": self.injected, "totals": dict(self.totals)}
 
     def restore(self, state):
         self.t = state["t"]
         self.resin = state["resin"].copy()
+        self.filled = state["filled"].copy()
         self.p = state["p"].copy()
         self.pore_old = state["pore_old"].copy()
         self.vented = state["vented"]
         self.injected = state["injected"]
         self.totals = dict(state["totals"])
+        self._p_prev = None
         self._publish()
