@@ -14,7 +14,7 @@ def lateral_pins():
 
 
 def compaction_scene(compaction, phi0=0.42, travel=0.72, end=1.0, n_plies=6,
-                     ply_thickness=0.4, size=10.0, membrane="udncf", target_dt=2e-5,
+                     ply_thickness=0.4, size=10.0, membrane="udncf", target_dt=1e-5,
                      damping=20.0, step=0.05):
     """A laterally confined ply stack pressed between a moving punch and a fixed plate.
 

@@ -11,8 +11,8 @@ element under the node: K its current tangent in the material direction closest 
 the tool normal, L its length in that direction. The penalty therefore scales with
 the softest material that touches and with compaction stiffening, the penetration
 stays about 1/penalty of the element's strain under the same pressure, and the
-contact springs cost at most a factor √(1 + penalty/2) of stable step on the surface
-nodes (included in the step limit). Friction laws are pluggable
+contact springs (with their stiffening, see :func:`wcm_forming.explicit.contact_forces`)
+enter the step limit of the surface nodes. Friction laws are pluggable
 (:data:`wcm_core.plugins.friction_laws`); the kernel evaluates Coulomb with τ_max
 (see :func:`wcm_forming.explicit.contact_forces`).
 """

@@ -11,13 +11,25 @@ solid-shell in ply stacks (one or more elements per ply through the thickness).
   the divergence theorem make it pass the patch test on distorted meshes.
 - Internal force f_a = V0 · P · B̄_a with P = F S (first Piola–Kirchhoff).
 - Hourglass: FB vectors γ_k = (h_k − (h_k·X_b) B̄_b)/8 (k = 4 modes) are orthogonal to
-  every linear field, so a homogeneous deformation has no hourglass force. Hourglass
-  amplitudes are taken in the current material frame, q_ik = Σ_a γ_ka (x_a · d_i),
-  which makes them objective; the stiffness of direction i is
-  k_i = c_hg · K_i · V0 · Σ_a |B̄_a|², with K_i the current tangent of the material in
-  direction i (so soft directions get soft hourglass control and compaction stiffening
-  stiffens it too). Stored hourglass energy ½ Σ k_i q_ik² is reported separately.
-  One element through a ply carries bending through hourglass stiffness only (as
+  every linear field, so any affine motion x = A X + c (homogeneous deformation, rigid
+  rotation) has zero hourglass amplitude q_ik = Σ_a γ_ka (x_a · d_i) and no hourglass
+  force. The stiffness of direction i is k_i = c_hg · K_i · V0 · Σ_a |B̄_a|², with K_i
+  a modulus of the material in direction i: the membrane law's small-strain modulus in
+  the ply plane (for udncf the fiber *tension* modulus), the current thickness tangent
+  (compaction stiffening) through the thickness, frozen over each coupling step;
+  generalized forces are incremental, Q_ik ← Q_ik + k_i Δq_ik. A stiffness following
+  the instantaneous tangent pumps energy into the mesh whenever the tangent oscillates
+  (udncf fibers switch between tension and compression stiffness 2000× apart): a
+  laterally free stack blew up that way, in total and in incremental form alike, and
+  even when updated only between coupling steps. Soft directions get soft control.
+  The directions d_i are the *reference* material directions: amplitudes linear in x
+  make the hourglass forces conservative. Taking them in the rotating current frame
+  instead (force direction following the deformation) made a laterally free stack
+  flutter: a stiff fiber-direction hourglass force that turns with the soft shear is
+  a follower load. The price: after large rotations (> ~30°) the stiff hourglass
+  resistance stays with the reference fiber direction. The hourglass work ∫ Q dq is
+  reported separately from the internal energy.
+- One element through a ply carries bending through hourglass stiffness only (as
   Abaqus C3D8R): use several elements through the stack for bending.
 
 Material point
@@ -36,7 +48,10 @@ For lumped mass ρV0/8 per node, the element's uniform-strain eigenvalues are th
 frame. G is taken diagonal in the material frame (exact for bricks aligned with the
 plies) and λ_max is bounded by Gershgorin's row sums; normal tangents are nominal
 (dP_ii/dλ_i = S_ii + λ_i² ∂S_ii/∂E_ii, and dp/dλ3 for compaction), so the bound follows
-compaction stiffening. The hourglass modes are orthogonal to the uniform-strain modes:
+compaction stiffening. A bilinear law takes its stiffer branch (udncf: the fiber tension
+modulus even while the fibers are in compression), because the branch can switch
+within a step; following the current branch made selective mass scaling blow up. The
+hourglass modes are orthogonal to the uniform-strain modes:
 ω² = max(ω²_uniform, ω²_hourglass), dt_e = 2/ω. For a one-dimensional bar this is the
 exact Courant limit L/c.
 """
@@ -190,7 +205,9 @@ def membrane_stress(kind, r, e11, e22, e33, e12, e13, e23, out):
         out[3] = r[4] * g + r[5] * g ** 3
         out[4] = 2 * r[6] * e13
         out[5] = 2 * r[7] * e23
-        out[6] = e1
+        # the stable step takes the stiffer branch: a fiber that is in compression now may
+        # be in tension within the step (a compression-based step is 45× too long then)
+        out[6] = max(r[0], r[1])
         out[7] = r[2] + 3 * r[3] * e22 * e22
         out[8] = 0.0
         out[9] = out[10] = out[11] = 0.0
@@ -218,16 +235,10 @@ def element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, m
         f20 += x2 * b0
         f21 += x2 * b1
         f22 += x2 * b2
-    # cofactor of F (J F⁻ᵀ) and J
+    # J = det F by the first row of the cofactor
     c00 = f11 * f22 - f12 * f21
     c01 = f12 * f20 - f10 * f22
     c02 = f10 * f21 - f11 * f20
-    c10 = f02 * f21 - f01 * f22
-    c11 = f00 * f22 - f02 * f20
-    c12 = f01 * f20 - f00 * f21
-    c20 = f01 * f12 - f02 * f11
-    c21 = f02 * f10 - f00 * f12
-    c22 = f00 * f11 - f01 * f10
     J = f00 * c00 + f01 * c01 + f02 * c02
     jac[e] = J
     if not J > 0.0:
@@ -350,27 +361,17 @@ def element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, m
     r5 = (g1 + g3) * w[13]
     r6 = (g2 + g3) * w[14]
     lam = max(r1, r2, r3, r4, r5, r6)
-    kmax = max(k1, k2, k3)
     om2 = 8.0 * lam / rho[e]
     kdir[e, 0], kdir[e, 1], kdir[e, 2] = k1, k2, k3
-    # hourglass in the current material frame: a = F a0, n ∝ cof(F) n0, b = n × a
-    ua0 = f00 * a0 + f01 * a1 + f02 * a2
-    ua1 = f10 * a0 + f11 * a1 + f12 * a2
-    ua2 = f20 * a0 + f21 * a1 + f22 * a2
-    un0 = c00 * n0 + c01 * n1 + c02 * n2
-    un1 = c10 * n0 + c11 * n1 + c12 * n2
-    un2 = c20 * n0 + c21 * n1 + c22 * n2
-    la = math.sqrt(ua0 * ua0 + ua1 * ua1 + ua2 * ua2)
-    ln = math.sqrt(un0 * un0 + un1 * un1 + un2 * un2)
-    ua0, ua1, ua2 = ua0 / la, ua1 / la, ua2 / la
-    un0, un1, un2 = un0 / ln, un1 / ln, un2 / ln
-    ub0 = un1 * ua2 - un2 * ua1
-    ub1 = un2 * ua0 - un0 * ua2
-    ub2 = un0 * ua1 - un1 * ua0
-    energy = 0.0
+    # hourglass amplitudes along the reference material directions (see module doc)
+    ua0, ua1, ua2 = a0, a1, a2
+    ub0, ub1, ub2 = p0, p1, p2
+    un0, un1, un2 = n0, n1, n2
     if hg_coef > 0.0:
-        base = hg_coef * v0 * bsq[e]
-        kh1, kh2, kh3 = base * k1, base * k2, base * k3
+        # incremental: Q_ik += k_i Δq_ik, with q and Q kept in work[e, 15:27] and [27:39]
+        # stiffnesses frozen per coupling step in work[e, 39:42] (see the module doc)
+        kh1, kh2, kh3 = w[39], w[40], w[41]
+        dw = 0.0
         for m in range(4):
             q1 = q2 = q3 = 0.0
             for a in range(8):
@@ -379,15 +380,21 @@ def element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, m
                 q1 += ga * (x[n, 0] * ua0 + x[n, 1] * ua1 + x[n, 2] * ua2)
                 q2 += ga * (x[n, 0] * ub0 + x[n, 1] * ub1 + x[n, 2] * ub2)
                 q3 += ga * (x[n, 0] * un0 + x[n, 1] * un1 + x[n, 2] * un2)
-            energy += 0.5 * (kh1 * q1 * q1 + kh2 * q2 * q2 + kh3 * q3 * q3)
-            t1, t2, t3 = kh1 * q1, kh2 * q2, kh3 * q3
+            iq, iQ = 15 + 3 * m, 27 + 3 * m
+            d1, d2, d3 = q1 - w[iq], q2 - w[iq + 1], q3 - w[iq + 2]
+            t1 = w[iQ] + kh1 * d1
+            t2 = w[iQ + 1] + kh2 * d2
+            t3 = w[iQ + 2] + kh3 * d3
+            dw += 0.5 * ((w[iQ] + t1) * d1 + (w[iQ + 1] + t2) * d2 + (w[iQ + 2] + t3) * d3)
+            w[iq], w[iq + 1], w[iq + 2] = q1, q2, q3
+            w[iQ], w[iQ + 1], w[iQ + 2] = t1, t2, t3
             for a in range(8):
                 ga = gamma[e, m, a]
                 fe[e, a, 0] += ga * (t1 * ua0 + t2 * ub0 + t3 * un0)
                 fe[e, a, 1] += ga * (t1 * ua1 + t2 * ub1 + t3 * un1)
                 fe[e, a, 2] += ga * (t1 * ua2 + t2 * ub2 + t3 * un2)
-        om2 = max(om2, hg_coef * kmax * bsq[e] / rho[e])
-    ehg[e] = energy
+        ehg[e] += dw
+        om2 = max(om2, max(kh1, kh2, kh3) / (rho[e] * v0))
     omega2[e] = om2
 
 
@@ -427,10 +434,11 @@ def node_element_map(cells, n_nodes):
 
 
 # ---------------------------------------------------------------------------------------
-def element_forces_numpy(x, cells, bbar, vol, gamma, frames, phi0, udncf, kit, hg_coef):
+def element_forces_numpy(x, cells, bbar, vol, gamma, frames, phi0, udncf, kit, kh):
     """The same element (udncf membrane + kit-exponential tangent law, nominal strain,
-    hourglass) vectorised with numpy: the baseline of ``benchmarks/explicit_kernel.py``
-    and a cross-check of the kernel in the tests. Returns ``(fe, sigma)``.
+    hourglass from the undeformed state with stiffnesses ``kh`` (m, 3)) vectorised with
+    numpy: the baseline of ``benchmarks/explicit_kernel.py`` and a cross-check of the
+    kernel in the tests. Returns ``(fe, sigma)``.
     """
     xe = x[cells]                                            # (m, 8, 3)
     F = np.einsum("mai,maj->mij", xe, bbar)
@@ -460,20 +468,8 @@ def element_forces_numpy(x, cells, bbar, vol, gamma, frames, phi0, udncf, kit, h
     P = np.einsum("mik,mkj->mij", F, S)
     fe = vol[:, None, None] * np.einsum("mij,maj->mai", P, bbar)
     sigma = np.einsum("mik,mjk->mij", P, F) / J[:, None, None]
-    # hourglass with the same current frame and tangents as the kernel
-    k1 = np.maximum(s[:, 0, 0], 0) + (2 * e11 + 1) * np.where(e11 >= 0, E1t, E1c)
-    k2 = np.maximum(s[:, 1, 1], 0) + (2 * Em[:, 1, 1] + 1) * (E2 + 3 * E2nl * Em[:, 1, 1] ** 2)
-    dsig = e0 + ex
-    k3 = dsig * phi_ref / phi ** 2 * phi / lam3
-    a = np.einsum("mij,mj->mi", F, frames[:, 0, :])
-    a /= np.linalg.norm(a, axis=1)[:, None]
-    cof = J[:, None, None] * np.linalg.inv(F).transpose(0, 2, 1)
-    n = np.einsum("mij,mj->mi", cof, n0)
-    n /= np.linalg.norm(n, axis=1)[:, None]
-    b = np.cross(n, a)
-    d = np.stack([a, b, n], axis=1)                          # (m, 3, 3) rows
+    # hourglass along the reference material directions, first increment from q = 0
+    d = frames
     q = np.einsum("mka,mai,mdi->mkd", gamma, xe, d)          # (m, 4 modes, 3 dirs)
-    bsq = np.einsum("mai,mai->m", bbar, bbar)
-    kh = hg_coef * (vol * bsq)[:, None] * np.stack([k1, k2, k3], axis=1)
     fe = fe + np.einsum("mka,mkd,mdi->mai", gamma, kh[:, None, :] * q, d)
     return fe, sigma

@@ -123,29 +123,39 @@ def tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, 
 
 
 @njit(cache=True)
-def contact_forces(x, vhalf, dt_step, m_node, kdir, gdir, pr_node, pr_tool, pr_area, pr_elem,
-                   pr_dir, pr_kfac, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
+def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
+                   ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
                    tool_pos, tool_vel, update_friction, fcon, omega2_pairs):
     """Penalty normal contact with Coulomb friction (elastic slip) on analytic planes.
 
-    Penalty per unit area k = factor · K_d / L_d of the element under the node (its
-    current tangent K_d in the material direction d closest to the tool normal, and
-    its length L_d = 1/√(2 Σ_a (B̄_a·d)²) in that direction): scaled to the softest
-    material that touches, following compaction stiffening. Tangential traction
-    t_T ← t_T − k_t Δs_T (Δs_T relative tangential slip of the last step, k_t = ratio·k),
-    then returned to |t_T| ≤ min(μ p, τ_max): elastic slip is |t_T|/k_t.
+    The penalty per unit area of each node goes linearly in time from ``pr_k0`` at the
+    start of the coupling step ``ct_t[0]`` to ``pr_k1`` at its end ``ct_t[1]``; the
+    submodel sets pr_k1 = factor · K_d / L_d of the element under the node (its tangent
+    K_d in the material direction d closest to the tool normal, its length
+    L_d = 1/√(2 Σ_a (B̄_a·d)²) in that direction), so the penalty is scaled to the softest
+    material that touches and follows compaction stiffening one coupling step behind,
+    continuously. Within a step it does not depend on positions: the contact springs
+    are linear and symmetric. (Rejected after trying them: a penalty following the
+    element's tangent instantly couples the node to the element's other nodes through a
+    non-symmetric stiffness, which fluttered in a 4 × 4 stack; a penalty frozen per
+    coupling step jumps at every step; one relaxing with a lag of a few explicit steps
+    is a delayed stiffness, negative damping, and blew up.)
+    Tangential traction t_T ← t_T − k_t Δs_T (Δs_T relative tangential slip of the last
+    step, k_t = ratio·k), then returned to |t_T| ≤ min(μ p, τ_max): elastic slip is
+    |t_T|/k_t.
     """
     fcon[:] = 0.0
+    span = ct_t[1] - ct_t[0]
+    s_time = min(1.0, max(0.0, (t - ct_t[0]) / span)) if span > 0 else 1.0
     for j in range(pr_node.shape[0]):
         i = pr_node[j]
         T = pr_tool[j]
-        e = pr_elem[j]
-        d = pr_dir[j]
-        k = pr_kfac[j] * kdir[e, d] * math.sqrt(2.0 * gdir[e, d])
+        k = pr_k0[j] + (pr_k1[j] - pr_k0[j]) * s_time
+        pr_k[j] = k
         n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
         g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
              + (x[i, 2] - tool_pos[T, 2]) * n2)
-        omega2_pairs[j] = k * pr_area[j] / m_node[i]
+        omega2_pairs[j] = max(pr_k0[j], pr_k1[j]) * pr_area[j] / m_node[i]
         if g >= 0.0:
             pr_p[j] = 0.0
             pr_tt[j, 0] = pr_tt[j, 1] = pr_tt[j, 2] = 0.0
@@ -231,7 +241,8 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
     (cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row, comp_kind,
      comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, ehg, kdir, jac, work,
      node_ptr, node_ent) = el
-    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_tt, pr_p, pr_fc) = ct
+    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
+     pr_k1, ct_t) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
      tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
     h_ptr, h_t, h_v = hist
@@ -246,8 +257,8 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
     for T in range(tool_p0.shape[0]):
         tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
                    h_ptr, h_t, h_v, tool_pos, tool_vel)
-    contact_forces(x, vhalf, dt_step, m_node, kdir, gdir, pr_node, pr_tool, pr_area, pr_elem,
-                   pr_dir, pr_kfac, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
+    contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
+                   ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
                    tool_pos, tool_vel, update_friction, fcon, omega2_pairs)
     for T in range(tool_p0.shape[0]):
         tool_force[T, 0] = tool_force[T, 1] = tool_force[T, 2] = 0.0
@@ -258,8 +269,8 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
 
 
 @njit(cache=True)
-def critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_kfac, tool_mode, tool_mass,
-                    pr_elem, pr_dir, kdir, gdir):
+def critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_k0, pr_k1, tool_mode,
+                    tool_mass):
     """Largest ω² of the mesh: elements plus penalty springs (nodes and force tools)."""
     wm = 0.0
     for e in range(omega2.shape[0]):
@@ -273,8 +284,7 @@ def critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_kfac, tool_mode, 
             ks = 0.0
             for j in range(pr_tool.shape[0]):
                 if pr_tool[j] == T:
-                    e, d = pr_elem[j], pr_dir[j]
-                    ks += pr_kfac[j] * kdir[e, d] * math.sqrt(2.0 * gdir[e, d]) * pr_area[j]
+                    ks += max(pr_k0[j], pr_k1[j]) * pr_area[j]
             wc = max(wc, ks / tool_mass[T])
     return wm + wc
 
@@ -290,11 +300,12 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
     """
     safety, fixed_dt, alpha, etol, ttol = ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4]
     (bc_node, bc_comp, bc_hist, bc_hkind, bcf_node, bcf_hist, bcf_share) = bc
-    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_tt, pr_p, pr_fc) = ct
+    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
+     pr_k1, ct_t) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
      tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
     h_ptr, h_t, h_v = hist
-    gdir, kdir, jac = el[4], el[22], el[23]
+    jac = el[23]
     nn = x.shape[0]
     nt = tool_p0.shape[0]
     ftot = np.zeros((nn, 3))
@@ -305,8 +316,8 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
     while t < t_end - ttol:
         if steps >= max_steps:
             return MAX_STEPS, t
-        om2 = critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_kfac, tool_mode,
-                              tool_mass, pr_elem, pr_dir, kdir, gdir)
+        om2 = critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_k0, pr_k1,
+                              tool_mode, tool_mass)
         dt_crit = 2.0 / math.sqrt(om2) if om2 > 0 else 1e300
         dt = fixed_dt if fixed_dt > 0 else safety * dt_crit
         # equal steps to the end of the coupling step (no sliver of a last step)

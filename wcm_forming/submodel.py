@@ -315,6 +315,8 @@ class FormingSubmodel(Submodel):
             tptr.append(tptr[-1] + len(tx[-1]))
         self.compaction = comp
         self.membrane = mem
+        diag = np.array([np.diag(law.small_strain_stiffness())[:3] for law in mem])
+        self.hg_moduli = diag[mat]
         dens = np.array([m["density"] for m in self.materials.values()])
         self.rho_phys = dens[mat]
         self.rho = self.rho_phys.copy()
@@ -325,7 +327,7 @@ class FormingSubmodel(Submodel):
         self.ehg = np.zeros(ne)
         self.kdir = np.zeros((ne, 3))
         self.jac = np.ones(ne)
-        self.work = np.zeros((ne, 15))
+        self.work = np.zeros((ne, 42))   # material scratch, hourglass q, Q and k
         self.el = (mesh.cells, bbar, vol, gamma, gdir, bsq, np.ascontiguousarray(mesh.frames),
                    mat, phi0, mem_kind, mem_row, comp_kind, comp_row,
                    np.asarray(tptr, dtype=np.int64), np.concatenate(tx), np.concatenate(ty),
@@ -377,6 +379,9 @@ class FormingSubmodel(Submodel):
         self.st[ex.S_DT_MIN] = np.inf
         self.t = 0.0
         self.fext = np.zeros((nn, 3))
+        self._forces(0.0)
+        self._update_hourglass()
+        self._update_penalty(start=True)
         self._forces(0.0)
         self._preload(mesh)
         self._forces(0.0)
@@ -471,7 +476,8 @@ class FormingSubmodel(Submodel):
         kfac = np.full(npairs, float(self.params["contact"]["penalty"]))
         self.ct = (np.asarray(pr_node, i64), np.asarray(pr_tool, i64),
                    np.asarray(pr_area, float), np.asarray(pr_elem, i64), np.asarray(pr_dir, i64),
-                   kfac, np.zeros((npairs, 3)), np.zeros(npairs), np.zeros((npairs, 3)))
+                   kfac, np.zeros(npairs), np.zeros((npairs, 3)), np.zeros(npairs),
+                   np.zeros((npairs, 3)), np.zeros(npairs), np.zeros(npairs), np.zeros(2))
         self.tool_state0 = (p0.copy(),)
         self.tools_arr = (p0, nrm, mode, th, thk, mass, np.zeros(nt), np.zeros(nt), mu, tau,
                           ktr, fh, np.zeros((nt, 3)))
@@ -483,7 +489,8 @@ class FormingSubmodel(Submodel):
         touches the surface gets the penetration that makes its penalty force balance the
         internal force of its nodes.
         """
-        pr_node, pr_tool, pr_area, pr_elem, pr_dir, kfac = self.ct[:6]
+        pr_node, pr_tool, pr_area, pr_elem, pr_dir, _, pr_k = self.ct[:7]
+        pr_k = self.ct[11]
         p0, nrm = self.tools_arr[0], self.tools_arr[1]
         size = np.ptp(self.X, axis=0).max()
         self.preload = np.zeros(len(self.tools))
@@ -495,8 +502,7 @@ class FormingSubmodel(Submodel):
             gap = (self.X[nodes] - p0[T]) @ nrm[T]
             if gap.min() > 1e-9 * size:
                 continue
-            e, d = pr_elem[sel], pr_dir[sel]
-            k = kfac[sel] * self.kdir[e, d] * np.sqrt(2 * self.gdir[e, d])
+            k = pr_k[sel]
             fn = self.fint[nodes] @ nrm[T]          # internal force the tool must balance
             pen = fn / (k * pr_area[sel])
             pen = pen[np.isfinite(pen)]
@@ -575,8 +581,36 @@ class FormingSubmodel(Submodel):
                 f += fe
         return f
 
+    def _update_penalty(self, t0=0.0, t1=0.0, start=False):
+        """Penalty per area of every contact node for the coupling step [t0, t1]: from
+        its current value to factor K_d / L_d of the element under it (see
+        :func:`wcm_forming.explicit.contact_forces`)."""
+        e, d, kfac, k, k0, k1, ct_t = (self.ct[3], self.ct[4], self.ct[5], self.ct[6],
+                                       self.ct[10], self.ct[11], self.ct[12])
+        target = kfac * self.kdir[e, d] * np.sqrt(2.0 * self.gdir[e, d])
+        k0[:] = target if start else k
+        k1[:] = target
+        ct_t[:] = t0, t1
+
+    def _update_hourglass(self):
+        """Hourglass stiffness k_i = c_hg K_i V0 Σ|B̄|², frozen for the next coupling step.
+
+        K_1, K_2: the membrane law's small-strain moduli (constant: the udncf fiber
+        tangent jumps 2000× between tension and compression, and a hourglass stiffness
+        following it pumps energy into the mesh); K_3: the current thickness tangent
+        (compaction stiffening, smooth), updated between coupling steps.
+        """
+        bsq, vol = self.el[5], self.el[2]
+        c = self.params["hourglass"]["stiffness"]
+        k = self.hg_moduli.copy()
+        k[:, 2] = np.maximum(k[:, 2], self.kdir[:, 2])
+        self.work[:, 39:42] = c * (vol * bsq)[:, None] * k
+
     def advance(self, t, dt):
         self.t = t
+        self._update_hourglass()
+        self._update_penalty(t, t + dt)
+        self._forces(t)           # forces and step bounds with the updated stiffnesses
         self._update_mass_scaling()
         self.fext = self._external()
         p = self.params
@@ -669,9 +703,9 @@ class FormingSubmodel(Submodel):
         pr_node, pr_area = self.ct[0], self.ct[2]
         pres = np.zeros(self.mesh.n_nodes)
         shear = np.zeros((self.mesh.n_nodes, 3))
-        np.add.at(pres, pr_node, self.ct[7])
+        np.add.at(pres, pr_node, self.ct[8])
         nrm = self.tools_arr[1][self.ct[1]]
-        tt = self.ct[8] / pr_area[:, None] - self.ct[7][:, None] * nrm
+        tt = self.ct[9] / pr_area[:, None] - self.ct[8][:, None] * nrm
         np.add.at(shear, pr_node, tt)
         reg.publish("contact_pressure", pres, s)
         reg.publish("contact_shear", shear, s)
@@ -721,6 +755,9 @@ class FormingSubmodel(Submodel):
         d["dt_stable"] = self.st[ex.S_DT_CRIT]
         d["explicit_steps"] = float(self.st[ex.S_STEPS])
         d["added_mass"] = self.added_mass
+        # fiber volume over current volume: the mean φ the compaction law sees
+        d["fiber_volume_content_mean"] = float(
+            (self.phi0 * self.vol0).sum() / self.mesh.volumes(self.x).sum())
         for T, tool in enumerate(self.tools):
             f = self.tools_arr[12][T]
             nme = tool["name"]
