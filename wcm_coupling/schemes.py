@@ -48,12 +48,43 @@ class _Coupled(CouplingScheme):
                                f"submodel; active: {', '.join(by) or 'none'}")])
         self.solid, self.fluid = by[solid], by[fluid]
         self.others = [m for m in self.submodels if m not in (self.solid, self.fluid)]
+        # faces each tool presses on: the fluid part of its reaction is ∮ p n da there
+        self.tool_faces = {t["name"]: self.mesh.region_faces(t["side"] or t["region"])
+                           for t in (self.solid.scene.get("tools") or [])}
         reg = self.registry
         reg.declare("fluid_force_buoyancy", "element", (3,), "N/mm^3", "coupling",
                     "Buoyancy share −φ∇p of the fluid force density (output only)")
         reg.declare("fluid_force_drag", "element", (3,), "N/mm^3", "coupling",
                     "Drag share −(1−φ)∇p of the fluid force density (output only)")
         self._publish_split()
+
+    def tool_forces(self):
+        """History columns: fluid and effective parts of each tool's reaction (N).
+
+        The fluid part is the resin pressure on the faces the tool presses on, ∮ p n da
+        (only faces whose nodes all touch, when the skeleton publishes contact_pressure);
+        the effective part is the skeleton's reported total reaction minus it.
+        """
+        reg = self.registry
+        p, x = reg.get("pressure"), reg.get("coordinates")
+        if p is None or x is None or not self.tool_faces:
+            return {}
+        contact = reg.get("contact_pressure")
+        total = self.solid.diagnostics()
+        out = {}
+        for name, faces in self.tool_faces.items():
+            if contact is not None:
+                faces = faces[np.all(np.asarray(contact)[faces] > 0.0, axis=1)]
+            f = face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
+            for i, c in enumerate("xyz"):
+                out[f"{name}.fluid_force_{c}"] = float(f[i])
+                tot = total.get(f"{name}.force_{c}")
+                if tot is not None:
+                    out[f"{name}.effective_force_{c}"] = float(tot) - float(f[i])
+        return out
+
+    def diagnostics(self):
+        return self.tool_forces()
 
     def _publish_split(self):
         reg = self.registry
@@ -280,7 +311,7 @@ class StrongCoupling(_Coupled):
              "residuals_rel": [b for _, b in history]})
 
     def diagnostics(self):
-        return dict(self._last)
+        return {**self._last, **self.tool_forces()}
 
     def summary(self):
         s = dict(self.stats)
