@@ -107,21 +107,36 @@ def _gather(values, order, starts, out):
 
 
 @numba.njit(parallel=True, cache=True)
-def _centre_gradients(x, cells, p, dn0, grad):
-    """Pressure gradient at element centres (ξ = 0)."""
+def _centre_gradients(x, cells, p, dn0, kmu, rho_g, grad, flux):
+    """Pressure gradient and Darcy flux -(K/μ)(∇p - ρ_f g) at element centres (ξ = 0)."""
     for e in numba.prange(cells.shape[0]):
         J = np.zeros((3, 3))
+        gp = np.zeros(3)                     # dp/dξ
         for a in range(8):
-            for i in range(3):
-                for j in range(3):
-                    J[i, j] += x[cells[e, a], i] * dn0[a, j]
-        Jinv = np.linalg.inv(J)
+            n = cells[e, a]
+            for j in range(3):
+                gp[j] += p[n] * dn0[a, j]
+                for i in range(3):
+                    J[i, j] += x[n, i] * dn0[a, j]
+        c00 = J[1, 1] * J[2, 2] - J[1, 2] * J[2, 1]
+        c01 = J[0, 2] * J[2, 1] - J[0, 1] * J[2, 2]
+        c02 = J[0, 1] * J[1, 2] - J[0, 2] * J[1, 1]
+        det = J[0, 0] * c00 + J[1, 0] * c01 + J[2, 0] * c02
+        inv = 1.0 / det
+        # ∇p = J^{-T} dp/dξ with J^{-1} rows (c0*, c1*, c2*)/det
+        i10 = (J[1, 2] * J[2, 0] - J[1, 0] * J[2, 2]) * inv
+        i11 = (J[0, 0] * J[2, 2] - J[0, 2] * J[2, 0]) * inv
+        i12 = (J[0, 2] * J[1, 0] - J[0, 0] * J[1, 2]) * inv
+        i20 = (J[1, 0] * J[2, 1] - J[1, 1] * J[2, 0]) * inv
+        i21 = (J[0, 1] * J[2, 0] - J[0, 0] * J[2, 1]) * inv
+        i22 = (J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]) * inv
+        g0 = c00 * inv * gp[0] + i10 * gp[1] + i20 * gp[2]
+        g1 = c01 * inv * gp[0] + i11 * gp[1] + i21 * gp[2]
+        g2 = c02 * inv * gp[0] + i12 * gp[1] + i22 * gp[2]
+        grad[e, 0], grad[e, 1], grad[e, 2] = g0, g1, g2
+        d0, d1, d2 = g0 - rho_g[0], g1 - rho_g[1], g2 - rho_g[2]
         for i in range(3):
-            s = 0.0
-            for a in range(8):
-                g = dn0[a, 0] * Jinv[0, i] + dn0[a, 1] * Jinv[1, i] + dn0[a, 2] * Jinv[2, i]
-                s += g * p[cells[e, a]]
-            grad[e, i] = s
+            flux[e, i] = -(kmu[e, i, 0] * d0 + kmu[e, i, 1] * d1 + kmu[e, i, 2] * d2)
 
 
 class DarcyPattern:
@@ -216,12 +231,16 @@ class DarcyPattern:
             pore_volume=np.bincount(flat, pore.ravel(), self.n),
         )
 
-    def gradients(self, x, p):
-        """Pressure gradient (m, 3) at element centres (MPa/mm)."""
+    def gradients(self, x, p, kmu, rho_g=None):
+        """Pressure gradient ∇p (MPa/mm) and Darcy flux -(K/μ)(∇p - ρ_f g) (mm/s) at the
+        element centres, each (m, 3)."""
         grad = np.empty((self.m, 3))
+        flux = np.empty((self.m, 3))
+        rg = np.zeros(3) if rho_g is None else np.asarray(rho_g, dtype=float)
         _centre_gradients(np.ascontiguousarray(x, dtype=float), self.cells,
-                          np.ascontiguousarray(p, dtype=float), _DN0, grad)
-        return grad
+                          np.ascontiguousarray(p, dtype=float), _DN0,
+                          np.ascontiguousarray(kmu, dtype=float), rg, grad, flux)
+        return grad, flux
 
 
 class Assembled:

@@ -169,4 +169,5 @@ def permeability_tensors(law, phi, frames):
         raise RunError(f"permeability law '{law.registered_name}' gives {k[bad].tolist()} mm² "
                        f"at φ = {phi[bad]:.4g} (element {bad}); permeabilities must be "
                        f"positive and finite", {"element": bad})
-    return np.einsum("mji,mj,mjk->mik", frames, k, frames)
+    frames = np.asarray(frames, dtype=float)
+    return np.matmul(np.swapaxes(frames, 1, 2) * k[:, None, :], frames)   # Rᵀ diag(k) R

@@ -26,6 +26,8 @@ from pyamg.relaxation.smoothing import change_smoothers
 from wcm_core.errors import RunError
 from wcm_core.schema import Choice, Float, Int, Section
 
+from .krylov import pcg
+
 #: symmetric Gauss-Seidel keeps the V-cycle symmetric (required by CG)
 SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
 
@@ -136,13 +138,7 @@ class AMGSolver:
         self.base_iterations = None
 
     def _cg(self, A, b, x0):
-        import pyamg
-
-        res = []
-        x, info = pyamg.krylov.cg(A, b, x0=x0, tol=self.params["rtol"],
-                                  maxiter=self.params["maxiter"],
-                                  M=self.ml.aspreconditioner(cycle="V"), residuals=res)
-        return x, info, res
+        return pcg(A, b, x0, self.ml, self.params["rtol"], self.params["maxiter"])
 
     def solve(self, A, b, x0=None, free=None):
         """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``.

@@ -384,9 +384,10 @@ class FlowSubmodel(Submodel):
     def _publish(self, geo=None):
         geo = geo or self._assemble()
         r, sec = self.registry, self.section
-        self.grad = self.pattern.gradients(geo["x"], self.p)
-        drive = self.grad if self.rho_g is None else self.grad - self.rho_g
-        self.q = -np.einsum("mij,mj->mi", geo["kmu"], drive)
+        self.grad, self.q = self.pattern.gradients(geo["x"], self.p, geo["kmu"], self.rho_g)
+        if self.rho_g is not None:   # no gravity-driven flux where there is no resin
+            dry = ~self.filled[self.mesh.cells].all(axis=1)
+            self.q[dry] = -np.einsum("mij,mj->mi", geo["kmu"][dry], self.grad[dry])
         r.publish("pressure", self.p.copy(), sec)
         r.publish("fill_factor", self.fill_factor(), sec)
         r.publish("darcy_velocity", self.q, sec)

@@ -1,0 +1,138 @@
+"""Benchmark of the explicit forming kernels (issue 4).
+
+Measures, in one run:
+
+1. the element internal-force kernel (udncf membrane + kit-exponential compaction +
+   hourglass; the numba kernel also computes the stable-step bound and the tangents)
+   against a numpy-vectorised implementation of the same element
+   (:func:`wcm_forming.element.element_forces_numpy`) on 32,000 elements: time per
+   element-step and the ratio;
+2. how the element kernel and the whole explicit step (elements + nodal gather +
+   contact with two tools + nodal update + energies) grow from 4k to 256k elements.
+
+Run: ``python benchmarks/explicit_kernel.py [--sizes 4000 32000 256000] [--steps 50]``.
+Numbers are wall times on this machine (numba threads as printed); the first call of
+each kernel (compilation, or loading from numba's cache) is excluded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+
+import numba
+import numpy as np
+
+from wcm_core import Simulation
+from wcm_forming import explicit as ex
+from wcm_forming.element import element_forces_numpy
+
+
+def scene(n_elements):
+    """A 8-ply stack with about ``n_elements`` hexahedra, punch and plate, mass scaled."""
+    n = max(1, round(math.sqrt(n_elements / 8)))
+    return {
+        "time": {"end": 1.0, "step": 1.0},
+        "mesh": {"generator": "stack", "size": [float(n), float(n)], "elements": [n, n],
+                 "plies": {"count": 8, "thickness": 0.3,
+                           "angle": [0.0, 90.0, 45.0, -45.0, -45.0, 45.0, 90.0, 0.0]}},
+        "preform": {"fiber_volume_content": 0.42},
+        "materials": {"ncf": {"membrane": "udncf",
+                              "compaction": {"law": "kit-exponential", "phi_ref": 0.12}}},
+        "tools": [{"name": "punch", "side": "top", "velocity": [0.0, 0.0, -1.0],
+                   "friction": {"law": "coulomb", "coefficient": 0.2, "tau_max": 1e-3}},
+                  {"name": "plate", "side": "bottom",
+                   "friction": {"law": "coulomb", "coefficient": 0.2, "tau_max": 1e-3}}],
+        "forming": {"mass_scaling": {"type": "selective", "target_dt": 1e-5}},
+        "output": {"vtu": False, "plots": False},
+    }
+
+
+def best_of(fn, repeat):
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return min(times)
+
+
+def element_kernel_runner(f, parallel):
+    el = f.el
+    (cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row, comp_kind,
+     comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, ehg, kdir, jac, work,
+     node_ptr, node_ent) = el
+    kern = ex._elements_parallel if parallel else ex._elements_serial
+
+    def run():
+        kern(f.x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
+             comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig,
+             f.omega2, ehg, kdir, jac, work, node_ptr, node_ent, f.fint)
+    return run
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=int, nargs="+", default=[4000, 32000, 256000])
+    ap.add_argument("--steps", type=int, default=50, help="explicit steps per timing")
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    print(f"numba {numba.__version__}, threads {numba.get_num_threads()}, "
+          f"numpy {np.__version__}")
+    print(f"{'elements':>9} {'nodes':>8} {'numba 1-thr':>12} {'numba par':>10} "
+          f"{'numpy':>9} {'ratio':>7} {'step/elem':>10}   (ns per element-step)")
+    rows = []
+    for target in args.sizes:
+        t0 = time.perf_counter()
+        sim = Simulation(scene(target))
+        f = next(m for m in sim.submodels if m.section == "forming")
+        setup = time.perf_counter() - t0
+        m = sim.mesh.n_elements
+        # a deformed, non-homogeneous state: compaction plus noise (hourglass active)
+        rng = np.random.default_rng(0)
+        f.x[...] = f.X * np.array([1.0, 1.0, 0.9]) + 1e-3 * rng.standard_normal(f.X.shape)
+        serial = element_kernel_runner(f, parallel=False)
+        par = element_kernel_runner(f, parallel=True)
+        serial()
+        par()
+        reps = max(1, args.steps // 5)
+        t_ser = best_of(lambda: [serial() for _ in range(reps)], args.repeat) / reps
+        t_par = best_of(lambda: [par() for _ in range(reps)], args.repeat) / reps
+        el = f.el
+        udncf = f.membrane[0].kernel_row()[1]
+        kit = f.compaction[0].kernel_data()[1]
+        kh = f.work[:, 39:42].copy()
+
+        def numpy_run():
+            element_forces_numpy(f.x, el[0], el[1], el[2], el[3], el[6], el[8], udncf, kit, kh)
+        numpy_run()
+        t_np = best_of(numpy_run, max(1, args.repeat // 2)) if m <= 64000 else math.nan
+        # whole explicit steps: elements + gather + contact + nodal update + energies
+        f.x[...] = f.X
+        f._forces(0.0)
+        steps0 = f.st[ex.S_STEPS]
+        f.advance(0.0, 1e-6)                       # warm (compile / cache load)
+        t_adv0 = time.perf_counter()
+        t_sim = 1e-6
+        f.params["time_step"] = 1e-6
+        f.advance(t_sim, args.steps * 1e-6)
+        t_adv = time.perf_counter() - t_adv0
+        nsteps = f.st[ex.S_STEPS] - steps0 - 1
+        f.params["time_step"] = None
+        per = 1e9 / m
+        row = (m, sim.mesh.n_nodes, t_ser * per, t_par * per, t_np * per, t_np / t_ser,
+               t_adv / args.steps * per, setup)
+        rows.append(row)
+        print(f"{row[0]:>9} {row[1]:>8} {row[2]:>12.1f} {row[3]:>10.1f} {row[4]:>9.1f} "
+              f"{row[5]:>7.1f} {row[6]:>10.1f}   (setup {setup:.1f} s, {int(nsteps)} steps)")
+    if len(rows) > 1:
+        m0, ml = rows[0][0], rows[-1][0]
+        print(f"growth {m0} -> {ml} elements ({ml / m0:.0f}x): element kernel 1-thread "
+              f"{rows[-1][2] * ml / (rows[0][2] * m0):.1f}x, parallel "
+              f"{rows[-1][3] * ml / (rows[0][3] * m0):.1f}x, whole step "
+              f"{rows[-1][6] * ml / (rows[0][6] * m0):.1f}x")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,135 @@
+"""Preconditioned CG with an AMG V-cycle, its vector work compiled and threaded.
+
+pyamg's own CG and V-cycle are Python loops over numpy/BLAS calls; on a two-core machine
+the BLAS inner products and the extra residual norms of ``aspreconditioner`` cost as much
+as the smoothing itself. Here the fine-level mat-vec, the inner products and the vector
+updates are numba kernels (parallel over rows, race-free: every row is written once),
+and the V-cycle walks pyamg's levels directly (public attributes ``A``, ``P``, ``R``,
+``presmoother``, ``postsmoother`` and ``coarse_solver`` of a ``MultilevelSolver``).
+
+Examples
+--------
+>>> import numpy as np, scipy.sparse as sp, pyamg
+>>> A = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(2000, 2000), format="csr")
+>>> ml = pyamg.smoothed_aggregation_solver(A, max_coarse=50)
+>>> x, info, res = pcg(A, np.ones(2000), None, ml, 1e-10, 200)
+>>> info, bool(np.linalg.norm(A @ x - 1.0) < 1e-8 * np.sqrt(2000))
+(0, True)
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(parallel=True, cache=True)
+def csr_matvec(indptr, indices, data, x, out):
+    """out = A x for a CSR matrix (rows in parallel)."""
+    for i in numba.prange(len(indptr) - 1):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        out[i] = s
+
+
+@numba.njit(parallel=True, cache=True)
+def dot(a, b):
+    s = 0.0
+    for i in numba.prange(len(a)):
+        s += a[i] * b[i]
+    return s
+
+
+@numba.njit(parallel=True, cache=True)
+def _step(x, r, p, q, alpha):
+    """x += α p, r -= α q; returns r·r."""
+    s = 0.0
+    for i in numba.prange(len(x)):
+        x[i] += alpha * p[i]
+        r[i] -= alpha * q[i]
+        s += r[i] * r[i]
+    return s
+
+
+@numba.njit(parallel=True, cache=True)
+def _direction(p, z, beta):
+    """p = z + β p."""
+    for i in numba.prange(len(p)):
+        p[i] = z[i] + beta * p[i]
+
+
+@numba.njit(parallel=True, cache=True)
+def _residual(indptr, indices, data, x, b, out):
+    """out = b - A x."""
+    for i in numba.prange(len(indptr) - 1):
+        s = 0.0
+        for k in range(indptr[i], indptr[i + 1]):
+            s += data[k] * x[indices[k]]
+        out[i] = b[i] - s
+
+
+def vcycle(ml, b, lvl=0):
+    """One V-cycle from a zero guess on level ``lvl`` of a pyamg hierarchy: z ≈ A⁻¹ b.
+
+    Symmetric smoothers make it a symmetric positive definite preconditioner.
+    """
+    level = ml.levels[lvl]
+    A = level.A
+    if len(ml.levels) == 1:                  # a single level is a direct coarse solve
+        return ml.coarse_solver(A, b)
+    x = np.zeros_like(b)
+    level.presmoother(A, x, b)
+    if lvl == 0 and A.format == "csr":
+        r = np.empty_like(b)
+        _residual(A.indptr, A.indices, A.data, x, b, r)
+    else:
+        r = b - A @ x
+    coarse_b = level.R @ r
+    if lvl == len(ml.levels) - 2:
+        coarse_x = ml.coarse_solver(ml.levels[-1].A, coarse_b)
+    else:
+        coarse_x = vcycle(ml, coarse_b, lvl + 1)
+    x += level.P @ coarse_x
+    level.postsmoother(A, x, b)
+    return x
+
+
+def pcg(A, b, x0, ml, rtol, maxiter):
+    """CG preconditioned by one V-cycle of ``ml``; stops at ‖r‖ ≤ rtol ‖b‖.
+
+    Returns
+    -------
+    x : ndarray
+    info : int
+        0 when converged, else the number of iterations done.
+    residuals : list of float
+        ‖r‖ of the start and of every iteration.
+    """
+    A = A.tocsr()
+    ip, ix, d = A.indptr, A.indices, A.data
+    x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
+    r = np.empty_like(b)
+    _residual(ip, ix, d, x, b, r)
+    nb = np.sqrt(dot(b, b))
+    res = [np.sqrt(dot(r, r))]
+    if res[0] <= rtol * nb:
+        return x, 0, res
+    z = vcycle(ml, r)
+    p = z.copy()
+    q = np.empty_like(b)
+    rz = dot(r, z)
+    for _ in range(maxiter):
+        csr_matvec(ip, ix, d, p, q)
+        pq = dot(p, q)
+        if not pq > 0.0:        # breakdown: the preconditioned operator is not SPD
+            break
+        rr = _step(x, r, p, q, rz / pq)
+        res.append(np.sqrt(rr))
+        if res[-1] <= rtol * nb:
+            return x, 0, res
+        z = vcycle(ml, r)
+        rz_new = dot(r, z)
+        _direction(p, z, rz_new / rz)
+        rz = rz_new
+    return x, len(res) - 1, res
