@@ -50,12 +50,11 @@ def test_steady_1d_linear_pressure_exact_flux(solver):
     assert res.fields["resin_volume_vented"] == pytest.approx(q * AREA * t, rel=rtol * 10)
 
 
-def fill_run(cells, step=5.0, end=125.0, **kw):
+def fill_run(cells, step=5.0, end=125.0, probe=True):
+    probes = [{"name": "x", "start": [0.0, 0.5, 0.5], "end": [L, 0.5, 0.5], "n": 1001}]
     scene = strip_scene(cells, {"inlets": [{"region": "left", "pressure": P_IN}],
-                                "vents": ["right"],
-                                "front_probes": [{"name": "x", "start": [0.0, 0.5, 0.5],
-                                                  "end": [L, 0.5, 0.5], "n": 2001}]},
-                        end, step, **kw)
+                                "vents": ["right"], "front_probes": probes if probe else []},
+                        end, step)
     return wcm_core.run(scene)
 
 
@@ -98,7 +97,7 @@ def test_fill_1d_observed_convergence_order():
     """
     errs = []
     for n in (25, 50, 100):
-        h = fill_run(n, step=0.25).history
+        h = fill_run(n, step=0.25, probe=False).history
         m = h["t"] >= 20.0
         xf = h["flow.resin_volume"][m] / (N_POR * AREA)
         errs.append(np.max(np.abs(xf / np.sqrt(2 * K * P_IN * h["t"][m] / (MU * N_POR)) - 1)))
