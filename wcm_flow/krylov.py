@@ -1,11 +1,12 @@
 """Preconditioned CG with an AMG V-cycle, its vector work compiled and threaded.
 
-pyamg's own CG and V-cycle are Python loops over numpy/BLAS calls; on a two-core machine
-the BLAS inner products and the extra residual norms of ``aspreconditioner`` cost as much
-as the smoothing itself. Here the fine-level mat-vec, the inner products and the vector
-updates are numba kernels (parallel over rows, race-free: every row is written once),
-and the V-cycle walks pyamg's levels directly (public attributes ``A``, ``P``, ``R``,
-``presmoother``, ``postsmoother`` and ``coarse_solver`` of a ``MultilevelSolver``).
+pyamg's own CG and ``aspreconditioner`` add residual norms and BLAS calls per iteration
+(on a shared two-core machine a threaded BLAS inner product of 40k entries took
+milliseconds). Here the inner products and vector updates are fused serial numba
+kernels (serial on purpose: a parallel region per vector operation stalls whenever the
+other core is busy), mat-vecs are scipy's, and the V-cycle walks pyamg's levels directly
+(public attributes ``A``, ``P``, ``R``, ``presmoother``, ``postsmoother`` and
+``coarse_solver`` of a ``MultilevelSolver``).
 
 Examples
 --------
@@ -23,50 +24,30 @@ import numba
 import numpy as np
 
 
-@numba.njit(parallel=True, cache=True)
-def csr_matvec(indptr, indices, data, x, out):
-    """out = A x for a CSR matrix (rows in parallel)."""
-    for i in numba.prange(len(indptr) - 1):
-        s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            s += data[k] * x[indices[k]]
-        out[i] = s
-
-
-@numba.njit(parallel=True, cache=True)
+@numba.njit(cache=True)
 def dot(a, b):
     s = 0.0
-    for i in numba.prange(len(a)):
+    for i in range(len(a)):
         s += a[i] * b[i]
     return s
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(cache=True)
 def _step(x, r, p, q, alpha):
     """x += α p, r -= α q; returns r·r."""
     s = 0.0
-    for i in numba.prange(len(x)):
+    for i in range(len(x)):
         x[i] += alpha * p[i]
         r[i] -= alpha * q[i]
         s += r[i] * r[i]
     return s
 
 
-@numba.njit(parallel=True, cache=True)
+@numba.njit(cache=True)
 def _direction(p, z, beta):
     """p = z + β p."""
-    for i in numba.prange(len(p)):
+    for i in range(len(p)):
         p[i] = z[i] + beta * p[i]
-
-
-@numba.njit(parallel=True, cache=True)
-def _residual(indptr, indices, data, x, b, out):
-    """out = b - A x."""
-    for i in numba.prange(len(indptr) - 1):
-        s = 0.0
-        for k in range(indptr[i], indptr[i + 1]):
-            s += data[k] * x[indices[k]]
-        out[i] = b[i] - s
 
 
 def vcycle(ml, b, lvl=0):
@@ -80,11 +61,7 @@ def vcycle(ml, b, lvl=0):
         return ml.coarse_solver(A, b)
     x = np.zeros_like(b)
     level.presmoother(A, x, b)
-    if lvl == 0 and A.format == "csr":
-        r = np.empty_like(b)
-        _residual(A.indptr, A.indices, A.data, x, b, r)
-    else:
-        r = b - A @ x
+    r = b - A @ x
     coarse_b = level.R @ r
     if lvl == len(ml.levels) - 2:
         coarse_x = ml.coarse_solver(ml.levels[-1].A, coarse_b)
@@ -107,20 +84,17 @@ def pcg(A, b, x0, ml, rtol, maxiter):
         ‖r‖ of the start and of every iteration.
     """
     A = A.tocsr()
-    ip, ix, d = A.indptr, A.indices, A.data
     x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
-    r = np.empty_like(b)
-    _residual(ip, ix, d, x, b, r)
+    r = b - A @ x
     nb = np.sqrt(dot(b, b))
     res = [np.sqrt(dot(r, r))]
     if res[0] <= rtol * nb:
         return x, 0, res
     z = vcycle(ml, r)
     p = z.copy()
-    q = np.empty_like(b)
     rz = dot(r, z)
     for _ in range(maxiter):
-        csr_matvec(ip, ix, d, p, q)
+        q = A @ p
         pq = dot(p, q)
         if not pq > 0.0:        # breakdown: the preconditioned operator is not SPD
             break
