@@ -5,9 +5,9 @@ Reference: tests/refs/terzaghi.json (Fourier series, cross-checked to 1e-13).
 
 import numpy as np
 import pytest
-from coupling_scenes import run_terzaghi, terzaghi_scene
 
 from wcm_core import RunError, Simulation
+from wcm_coupling.cases import run_terzaghi, terzaghi_scene
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,9 @@
-"""Scene builders of the coupled tests (plain dicts)."""
+"""Verification cases of the coupling as scene builders (plain dicts).
+
+Used by the tests and by the study scripts in examples/ and benchmarks/; research codes
+can use them to reproduce the verification. References: the JSON files of
+``tests/refs`` (copies of the project's exact solutions).
+"""
 
 import json
 import os
@@ -7,12 +12,17 @@ import numpy as np
 
 from wcm_core import Simulation
 
-REFS = os.path.join(os.path.dirname(__file__), "refs")
+REFS = os.path.join(os.path.dirname(__file__), "..", "tests", "refs")
 NO_OUTPUT = {"vtu": False, "plots": False}
 
 
 def ref(name):
-    with open(os.path.join(REFS, f"{name}.json")) as fh:
+    """Reference data ``tests/refs/NAME.json`` of a source checkout."""
+    path = os.path.join(REFS, f"{name}.json")
+    if not os.path.exists(path):
+        raise FileNotFoundError(f"reference data {path} not found: the verification cases "
+                                f"need a source checkout of wcm (tests/refs)")
+    with open(path) as fh:
         return json.load(fh)
 
 
