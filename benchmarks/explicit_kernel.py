@@ -49,12 +49,15 @@ def scene(n_elements):
     }
 
 
-def best_of(fn, repeat):
+def best_of(fn, repeat, cpu=False):
+    """Best of ``repeat`` runs; ``cpu``: process CPU time (single-threaded code on a
+    shared machine), else wall time (parallel code)."""
+    clock = time.process_time if cpu else time.perf_counter
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(clock() - t0)
     return min(times)
 
 
@@ -97,17 +100,19 @@ def main():
         serial()
         par()
         reps = max(1, args.steps // 5)
-        t_ser = best_of(lambda: [serial() for _ in range(reps)], args.repeat) / reps
-        t_par = best_of(lambda: [par() for _ in range(reps)], args.repeat) / reps
+        t_ser = best_of(lambda fn=serial, r=reps: [fn() for _ in range(r)], args.repeat,
+                        cpu=True) / reps
+        t_par = best_of(lambda fn=par, r=reps: [fn() for _ in range(r)], args.repeat) / reps
         el = f.el
         udncf = f.membrane[0].kernel_row()[1]
         kit = f.compaction[0].kernel_data()[1]
         kh = f.work[:, 39:42].copy()
 
-        def numpy_run():
-            element_forces_numpy(f.x, el[0], el[1], el[2], el[3], el[6], el[8], udncf, kit, kh)
+        def numpy_run(f=f, el=el, udncf=udncf, kit=kit, kh=kh):
+            element_forces_numpy(f.x, el[0], f.bbar, el[2], el[3], el[6], el[8], udncf, kit, kh)
         numpy_run()
-        t_np = best_of(numpy_run, max(1, args.repeat // 2)) if m <= 64000 else math.nan
+        t_np = (best_of(numpy_run, max(1, args.repeat // 2), cpu=True) if m <= 64000
+                else math.nan)
         # whole explicit steps: elements + gather + contact + nodal update + energies
         f.x[...] = f.X
         f._forces(0.0)

@@ -131,7 +131,7 @@ def test_kernel_matches_numpy_implementation():
     el = f.el
     udncf = f.membrane[0].kernel_row()[1]
     kit = f.compaction[0].kernel_data()[1]
-    fe, sig = element_forces_numpy(x, mesh.cells, el[1], el[2], el[3], el[6], el[8], udncf,
+    fe, sig = element_forces_numpy(x, mesh.cells, f.bbar, el[2], el[3], el[6], el[8], udncf,
                                    kit, f.work[:, 39:42])
     scale = np.abs(fe).max()
     np.testing.assert_allclose(f.fe, fe, atol=1e-11 * scale)

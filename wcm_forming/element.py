@@ -113,39 +113,39 @@ def element_geometry(points, cells, frames):
 
 # ---------------------------------------------------------------------------------------
 # compaction laws (kind codes of wcm_forming.compaction)
-@njit(cache=True)
-def compaction_pressure(kind, row, tx, ty, tm, phi):
+@njit(cache=True, error_model="numpy")
+def compaction_pressure(kind, rows, k, tx, ty, tm, t0, t1, phi):
     """Compressive pressure p(φ) and dp/dφ of a compaction law (kernel form)."""
     if kind == 0:
         return 0.0, 0.0
     if kind == 1:   # kit-exponential
-        phi_ref = row[0]
-        if row[1] > 0.5:
+        phi_ref = rows[k, 0]
+        if rows[k, 1] > 0.5:
             eps = math.log(phi / phi_ref)
             deps = 1.0 / phi
         else:
             eps = 1.0 - phi_ref / phi
             deps = phi_ref / (phi * phi)
-        e0, eps0, a0, ei, eii, eiii = row[3], row[4], row[5], row[6], row[7], row[8]
+        e0, eps0, a0 = rows[k, 3], rows[k, 4], rows[k, 5]
+        ei, eii, eiii = rows[k, 6], rows[k, 7], rows[k, 8]
         ex = 0.0
         if eps > eps0:
             ex = a0 * math.exp(ei * (eps - eii) + eiii)
-        if row[2] > 0.5:    # secant reading
+        if rows[k, 2] > 0.5:    # secant reading
             return (e0 + ex) * eps, (e0 + ex + ex * ei * eps) * deps
         sig = e0 * eps
         if eps > eps0:
             sig += (ex - a0 * math.exp(ei * (eps0 - eii) + eiii)) / ei
         return sig, (e0 + ex) * deps
     if kind == 2:   # Toll power law
-        phi_ref, k, n = row[0], row[1], row[2]
-        return k * (phi ** n - phi_ref ** n), k * n * phi ** (n - 1.0)
+        phi_ref, kk, n = rows[k, 0], rows[k, 1], rows[k, 2]
+        return kk * (phi ** n - phi_ref ** n), kk * n * phi ** (n - 1.0)
     # monotone cubic table, linear outside
-    nt = tx.shape[0]
-    if phi <= tx[0]:
-        return ty[0] + tm[0] * (phi - tx[0]), tm[0]
-    if phi >= tx[nt - 1]:
-        return ty[nt - 1] + tm[nt - 1] * (phi - tx[nt - 1]), tm[nt - 1]
-    lo, hi = 0, nt - 1
+    if phi <= tx[t0]:
+        return ty[t0] + tm[t0] * (phi - tx[t0]), tm[t0]
+    if phi >= tx[t1 - 1]:
+        return ty[t1 - 1] + tm[t1 - 1] * (phi - tx[t1 - 1]), tm[t1 - 1]
+    lo, hi = t0, t1 - 1
     while hi - lo > 1:
         mid = (lo + hi) // 2
         if tx[mid] <= phi:
@@ -167,65 +167,71 @@ def compaction_pressure(kind, row, tx, ty, tm, phi):
     return p, dp
 
 
-@njit(cache=True)
-def membrane_stress(kind, r, e11, e22, e33, e12, e13, e23, out):
-    """S in the material frame (out[0:6] = 11, 22, 33, 12, 13, 23) and tangents.
+@njit(cache=True, error_model="numpy")
+def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
+    """S in the material frame and its tangents (kernel form), as a 15-tuple.
 
-    out[6:9]: ∂S_ii/∂E_ii; out[9:12]: |∂S_ii/∂E_jj| for (12, 13, 23); out[12:15]: shear
-    tangents ∂S_ij/∂γ_ij for (12, 13, 23).
+    (S11, S22, S33, S12, S13, S23; ∂S_ii/∂E_ii for 11, 22, 33; |∂S_ii/∂E_jj| for 12, 13,
+    23; shear tangents ∂S_ij/∂γ_ij for 12, 13, 23).
     """
     if kind == 0:       # linear-elastic, r = (λ, μ)
-        lam, mu = r[0], r[1]
+        lam, mu = rows[k, 0], rows[k, 1]
         tr = e11 + e22 + e33
-        out[0] = lam * tr + 2 * mu * e11
-        out[1] = lam * tr + 2 * mu * e22
-        out[2] = lam * tr + 2 * mu * e33
-        out[3] = 2 * mu * e12
-        out[4] = 2 * mu * e13
-        out[5] = 2 * mu * e23
-        out[6] = out[7] = out[8] = lam + 2 * mu
-        out[9] = out[10] = out[11] = abs(lam)
-        out[12] = out[13] = out[14] = mu
-    elif kind == 1:     # orthotropic, r = C11 C22 C33 C12 C13 C23 G12 G13 G23
-        out[0] = r[0] * e11 + r[3] * e22 + r[4] * e33
-        out[1] = r[3] * e11 + r[1] * e22 + r[5] * e33
-        out[2] = r[4] * e11 + r[5] * e22 + r[2] * e33
-        out[3] = 2 * r[6] * e12
-        out[4] = 2 * r[7] * e13
-        out[5] = 2 * r[8] * e23
-        out[6], out[7], out[8] = r[0], r[1], r[2]
-        out[9], out[10], out[11] = abs(r[3]), abs(r[4]), abs(r[5])
-        out[12], out[13], out[14] = r[6], r[7], r[8]
-    else:               # udncf, r = E1t E1c E2 E2nl G12 G12nl G13 G23
-        e1 = r[0] if e11 >= 0.0 else r[1]
-        out[0] = e1 * e11
-        out[1] = r[2] * e22 + r[3] * e22 ** 3
-        out[2] = 0.0
-        g = 2 * e12
-        out[3] = r[4] * g + r[5] * g ** 3
-        out[4] = 2 * r[6] * e13
-        out[5] = 2 * r[7] * e23
-        # the stable step takes the stiffer branch: a fiber that is in compression now may
-        # be in tension within the step (a compression-based step is 45× too long then)
-        out[6] = max(r[0], r[1])
-        out[7] = r[2] + 3 * r[3] * e22 * e22
-        out[8] = 0.0
-        out[9] = out[10] = out[11] = 0.0
-        out[12] = r[4] + 3 * r[5] * g * g
-        out[13], out[14] = r[6], r[7]
+        m2 = lam + 2 * mu
+        return (lam * tr + 2 * mu * e11, lam * tr + 2 * mu * e22, lam * tr + 2 * mu * e33,
+                2 * mu * e12, 2 * mu * e13, 2 * mu * e23, m2, m2, m2, abs(lam), abs(lam),
+                abs(lam), mu, mu, mu)
+    r0, r1, r2, r3, r4 = rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3], rows[k, 4]
+    r5, r6, r7, r8 = rows[k, 5], rows[k, 6], rows[k, 7], rows[k, 8]
+    if kind == 1:       # orthotropic, r = C11 C22 C33 C12 C13 C23 G12 G13 G23
+        return (r0 * e11 + r3 * e22 + r4 * e33, r3 * e11 + r1 * e22 + r5 * e33,
+                r4 * e11 + r5 * e22 + r2 * e33, 2 * r6 * e12, 2 * r7 * e13, 2 * r8 * e23,
+                r0, r1, r2, abs(r3), abs(r4), abs(r5), r6, r7, r8)
+    # udncf, r = E1t E1c E2 E2nl G12 G12nl G13 G23
+    e1 = r0 if e11 >= 0.0 else r1
+    g = 2 * e12
+    # the stable step takes the stiffer branch: a fiber that is in compression now may
+    # be in tension within the step (a compression-based step is 45× too long then)
+    return (e1 * e11, r2 * e22 + r3 * e22 ** 3, 0.0, r4 * g + r5 * g ** 3, 2 * r6 * e13,
+            2 * r7 * e23, max(r0, r1), r2 + 3 * r3 * e22 * e22, 0.0, 0.0, 0.0, 0.0,
+            r4 + 3 * r5 * g * g, r6, r7)
 
 
-@njit(cache=True)
-def element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+@njit(cache=True, error_model="numpy")
+def _hourglass_mode(w, e, m, kh1, kh2, kh3, h0, h1, h2, a0, a1, a2, p0, p1, p2, n0, n1, n2):
+    """One hourglass mode: amplitudes q_i = H·d_i, incremental Q_i += k_i Δq_i (state in
+    w[e, 15+3m:18+3m] and w[e, 27+3m:30+3m]); returns Σ_i Q_i d_i and the work."""
+    iq, iQ = 15 + 3 * m, 27 + 3 * m
+    q1 = h0 * a0 + h1 * a1 + h2 * a2
+    q2 = h0 * p0 + h1 * p1 + h2 * p2
+    q3 = h0 * n0 + h1 * n1 + h2 * n2
+    d1, d2, d3 = q1 - w[e, iq], q2 - w[e, iq + 1], q3 - w[e, iq + 2]
+    t1 = w[e, iQ] + kh1 * d1
+    t2 = w[e, iQ + 1] + kh2 * d2
+    t3 = w[e, iQ + 2] + kh3 * d3
+    dw = 0.5 * ((w[e, iQ] + t1) * d1 + (w[e, iQ + 1] + t2) * d2 + (w[e, iQ + 2] + t3) * d3)
+    w[e, iq], w[e, iq + 1], w[e, iq + 2] = q1, q2, q3
+    w[e, iQ], w[e, iQ + 1], w[e, iQ + 2] = t1, t2, t3
+    return (t1 * a0 + t2 * p0 + t3 * n0, t1 * a1 + t2 * p1 + t3 * n1,
+            t1 * a2 + t2 * p2 + t3 * n2, dw)
+
+
+@njit(cache=True, error_model="numpy")
+def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
                   mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
                   fe, sig, omega2, ehg, kdir, jac, work):
-    """Internal force (fe[e], incl. hourglass), Cauchy stress and ω² bound of element e."""
-    # F = Σ x_a ⊗ B̄_a
+    """Internal force (fe[e], incl. hourglass), Cauchy stress and ω² bound of element e.
+
+    ``bmat`` holds the uniform gradients in the material frame, B̃_a = R0 B̄_a (R0 rows
+    a0, b0, n0), so that F̃ = Σ x_a ⊗ B̃_a = F R0ᵀ, C̃ = F̃ᵀF̃ is C in the material frame,
+    P̃ = F̃ S̃ and f_a = V0 P̃ B̃_a: no rotation of S is needed.
+    """
+    # F̃ = F R0ᵀ: columns F a0, F b0, F n0
     f00 = f01 = f02 = f10 = f11 = f12 = f20 = f21 = f22 = 0.0
     for a in range(8):
         n = cells[e, a]
         x0, x1, x2 = x[n, 0], x[n, 1], x[n, 2]
-        b0, b1, b2 = bbar[e, a, 0], bbar[e, a, 1], bbar[e, a, 2]
+        b0, b1, b2 = bmat[e, a, 0], bmat[e, a, 1], bmat[e, a, 2]
         f00 += x0 * b0
         f01 += x0 * b1
         f02 += x0 * b2
@@ -235,166 +241,134 @@ def element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, m
         f20 += x2 * b0
         f21 += x2 * b1
         f22 += x2 * b2
-    # J = det F by the first row of the cofactor
-    c00 = f11 * f22 - f12 * f21
-    c01 = f12 * f20 - f10 * f22
-    c02 = f10 * f21 - f11 * f20
-    J = f00 * c00 + f01 * c01 + f02 * c02
+    # J = det F̃ = det F (R0 is a rotation)
+    J = (f00 * (f11 * f22 - f12 * f21) + f01 * (f12 * f20 - f10 * f22)
+         + f02 * (f10 * f21 - f11 * f20))
     jac[e] = J
     if not J > 0.0:
         for a in range(8):
             fe[e, a, 0] = fe[e, a, 1] = fe[e, a, 2] = 0.0
         omega2[e] = 0.0
         return
-    # C = FᵀF
-    C00 = f00 * f00 + f10 * f10 + f20 * f20
-    C11 = f01 * f01 + f11 * f11 + f21 * f21
-    C22 = f02 * f02 + f12 * f12 + f22 * f22
-    C01 = f00 * f01 + f10 * f11 + f20 * f21
-    C02 = f00 * f02 + f10 * f12 + f20 * f22
-    C12 = f01 * f02 + f11 * f12 + f21 * f22
-    # material directions (rows of the reference frame)
-    a0, a1, a2 = frames[e, 0, 0], frames[e, 0, 1], frames[e, 0, 2]
-    p0, p1, p2 = frames[e, 1, 0], frames[e, 1, 1], frames[e, 1, 2]
-    n0, n1, n2 = frames[e, 2, 0], frames[e, 2, 1], frames[e, 2, 2]
-    # C·d for the three directions
-    ca0 = C00 * a0 + C01 * a1 + C02 * a2
-    ca1 = C01 * a0 + C11 * a1 + C12 * a2
-    ca2 = C02 * a0 + C12 * a1 + C22 * a2
-    cp0 = C00 * p0 + C01 * p1 + C02 * p2
-    cp1 = C01 * p0 + C11 * p1 + C12 * p2
-    cp2 = C02 * p0 + C12 * p1 + C22 * p2
-    cn0 = C00 * n0 + C01 * n1 + C02 * n2
-    cn1 = C01 * n0 + C11 * n1 + C12 * n2
-    cn2 = C02 * n0 + C12 * n1 + C22 * n2
-    caa = a0 * ca0 + a1 * ca1 + a2 * ca2
-    cpp = p0 * cp0 + p1 * cp1 + p2 * cp2
-    cnn = n0 * cn0 + n1 * cn1 + n2 * cn2
-    cap = a0 * cp0 + a1 * cp1 + a2 * cp2
-    can = a0 * cn0 + a1 * cn1 + a2 * cn2
-    cpn = p0 * cn0 + p1 * cn1 + p2 * cn2
+    # C̃ = F̃ᵀF̃ (material frame): caa = a0·C·a0, cap = a0·C·b0, ...
+    caa = f00 * f00 + f10 * f10 + f20 * f20
+    cpp = f01 * f01 + f11 * f11 + f21 * f21
+    cnn = f02 * f02 + f12 * f12 + f22 * f22
+    cap = f00 * f01 + f10 * f11 + f20 * f21
+    can = f00 * f02 + f10 * f12 + f20 * f22
+    cpn = f01 * f02 + f11 * f12 + f21 * f22
     k = mat[e]
-    membrane_stress(mem_kind[k], mem_row[k], 0.5 * (caa - 1.0), 0.5 * (cpp - 1.0),
-                    0.5 * (cnn - 1.0), 0.5 * cap, 0.5 * can, 0.5 * cpn, work[e])
-    w = work[e]
-    s11, s22, s33, s12, s13, s23 = w[0], w[1], w[2], w[3], w[4], w[5]
-    # S = Σ S_pq d_p ⊗ d_q in the reference axes
-    S00 = (s11 * a0 * a0 + s22 * p0 * p0 + s33 * n0 * n0
-           + 2 * (s12 * a0 * p0 + s13 * a0 * n0 + s23 * p0 * n0))
-    S11 = (s11 * a1 * a1 + s22 * p1 * p1 + s33 * n1 * n1
-           + 2 * (s12 * a1 * p1 + s13 * a1 * n1 + s23 * p1 * n1))
-    S22 = (s11 * a2 * a2 + s22 * p2 * p2 + s33 * n2 * n2
-           + 2 * (s12 * a2 * p2 + s13 * a2 * n2 + s23 * p2 * n2))
-    S01 = (s11 * a0 * a1 + s22 * p0 * p1 + s33 * n0 * n1
-           + s12 * (a0 * p1 + p0 * a1) + s13 * (a0 * n1 + n0 * a1) + s23 * (p0 * n1 + n0 * p1))
-    S02 = (s11 * a0 * a2 + s22 * p0 * p2 + s33 * n0 * n2
-           + s12 * (a0 * p2 + p0 * a2) + s13 * (a0 * n2 + n0 * a2) + s23 * (p0 * n2 + n0 * p2))
-    S12 = (s11 * a1 * a2 + s22 * p1 * p2 + s33 * n1 * n2
-           + s12 * (a1 * p2 + p1 * a2) + s13 * (a1 * n2 + n1 * a2) + s23 * (p1 * n2 + n1 * p2))
+    (s11, s22, s33, s12, s13, s23, d11, d22, d33, c12, c13, c23, t12, t13,
+     t23) = membrane_stress(mem_kind[k], mem_row, k, 0.5 * (caa - 1.0), 0.5 * (cpp - 1.0),
+                            0.5 * (cnn - 1.0), 0.5 * cap, 0.5 * can, 0.5 * cpn)
     # nominal tangents per material direction: S_ii + λ_i² ∂S_ii/∂E_ii
-    k1 = max(s11, 0.0) + caa * w[6]
-    k2 = max(s22, 0.0) + cpp * w[7]
-    k3 = max(s33, 0.0) + cnn * w[8]
-    q12 = math.sqrt(caa * cpp) * w[9]
-    q13 = math.sqrt(caa * cnn) * w[10]
-    q23 = math.sqrt(cpp * cnn) * w[11]
-    # compaction on the thickness stretch λ3 = 1/sqrt(n0·C⁻¹·n0); C⁻¹ = cof(C)/det C
+    k1 = max(s11, 0.0) + caa * d11
+    k2 = max(s22, 0.0) + cpp * d22
+    k3 = max(s33, 0.0) + cnn * d33
+    q12 = math.sqrt(caa * cpp) * c12
+    q13 = math.sqrt(caa * cnn) * c13
+    q23 = math.sqrt(cpp * cnn) * c23
+    # compaction on the thickness stretch λ3 = 1/sqrt(n0·C⁻¹·n0) = 1/sqrt(C̃⁻¹_33)
     ck = comp_kind[k]
-    lam3 = 1.0
-    mn0 = mn1 = mn2 = 0.0
     if ck != 0:
-        i00 = C11 * C22 - C12 * C12
-        i01 = C02 * C12 - C01 * C22
-        i02 = C01 * C12 - C02 * C11
-        i11 = C00 * C22 - C02 * C02
-        i12 = C01 * C02 - C00 * C12
-        i22 = C00 * C11 - C01 * C01
         detc = J * J
-        mn0 = (i00 * n0 + i01 * n1 + i02 * n2) / detc
-        mn1 = (i01 * n0 + i11 * n1 + i12 * n2) / detc
-        mn2 = (i02 * n0 + i12 * n1 + i22 * n2) / detc
-        lam3 = 1.0 / math.sqrt(n0 * mn0 + n1 * mn1 + n2 * mn2)
+        m0 = (cap * cpn - can * cpp) / detc         # C̃⁻¹ e3 (cofactor column 3)
+        m1 = (cap * can - caa * cpn) / detc
+        m2 = (caa * cpp - cap * cap) / detc
+        lam3 = 1.0 / math.sqrt(m2)
         phi = phi0[e] / lam3
-        t0, t1 = tab_ptr[k], tab_ptr[k + 1]
-        pc, dpc = compaction_pressure(ck, comp_row[k], tab_x[t0:t1], tab_y[t0:t1],
-                                      tab_m[t0:t1], phi)
+        pc, dpc = compaction_pressure(ck, comp_row, k, tab_x, tab_y, tab_m, tab_ptr[k],
+                                      tab_ptr[k + 1], phi)
         sc = -pc * lam3 ** 3     # S_c = −p λ3³ m⊗m
-        S00 += sc * mn0 * mn0
-        S11 += sc * mn1 * mn1
-        S22 += sc * mn2 * mn2
-        S01 += sc * mn0 * mn1
-        S02 += sc * mn0 * mn2
-        S12 += sc * mn1 * mn2
+        s11 += sc * m0 * m0
+        s22 += sc * m1 * m1
+        s33 += sc * m2 * m2
+        s12 += sc * m0 * m1
+        s13 += sc * m0 * m2
+        s23 += sc * m1 * m2
         k3 += abs(dpc) * phi / lam3        # |d(−p)/dλ3| = p'(φ) φ0/λ3²
-    # P = F S ; f_a = V0 P B̄_a
-    P00 = f00 * S00 + f01 * S01 + f02 * S02
-    P01 = f00 * S01 + f01 * S11 + f02 * S12
-    P02 = f00 * S02 + f01 * S12 + f02 * S22
-    P10 = f10 * S00 + f11 * S01 + f12 * S02
-    P11 = f10 * S01 + f11 * S11 + f12 * S12
-    P12 = f10 * S02 + f11 * S12 + f12 * S22
-    P20 = f20 * S00 + f21 * S01 + f22 * S02
-    P21 = f20 * S01 + f21 * S11 + f22 * S12
-    P22 = f20 * S02 + f21 * S12 + f22 * S22
+    # P̃ = F̃ S̃
+    P00 = f00 * s11 + f01 * s12 + f02 * s13
+    P01 = f00 * s12 + f01 * s22 + f02 * s23
+    P02 = f00 * s13 + f01 * s23 + f02 * s33
+    P10 = f10 * s11 + f11 * s12 + f12 * s13
+    P11 = f10 * s12 + f11 * s22 + f12 * s23
+    P12 = f10 * s13 + f11 * s23 + f12 * s33
+    P20 = f20 * s11 + f21 * s12 + f22 * s13
+    P21 = f20 * s12 + f21 * s22 + f22 * s23
+    P22 = f20 * s13 + f21 * s23 + f22 * s33
     v0 = vol[e]
-    for a in range(8):
-        b0, b1, b2 = bbar[e, a, 0], bbar[e, a, 1], bbar[e, a, 2]
-        fe[e, a, 0] = v0 * (P00 * b0 + P01 * b1 + P02 * b2)
-        fe[e, a, 1] = v0 * (P10 * b0 + P11 * b1 + P12 * b2)
-        fe[e, a, 2] = v0 * (P20 * b0 + P21 * b1 + P22 * b2)
-    # Cauchy σ = P Fᵀ / J
-    sig[e, 0, 0] = (P00 * f00 + P01 * f01 + P02 * f02) / J
-    sig[e, 0, 1] = (P00 * f10 + P01 * f11 + P02 * f12) / J
-    sig[e, 0, 2] = (P00 * f20 + P01 * f21 + P02 * f22) / J
-    sig[e, 1, 1] = (P10 * f10 + P11 * f11 + P12 * f12) / J
-    sig[e, 1, 2] = (P10 * f20 + P11 * f21 + P12 * f22) / J
-    sig[e, 2, 2] = (P20 * f20 + P21 * f21 + P22 * f22) / J
+    # Cauchy σ = P̃ F̃ᵀ / J (global axes)
+    rj = 1.0 / J
+    sig[e, 0, 0] = (P00 * f00 + P01 * f01 + P02 * f02) * rj
+    sig[e, 0, 1] = (P00 * f10 + P01 * f11 + P02 * f12) * rj
+    sig[e, 0, 2] = (P00 * f20 + P01 * f21 + P02 * f22) * rj
+    sig[e, 1, 1] = (P10 * f10 + P11 * f11 + P12 * f12) * rj
+    sig[e, 1, 2] = (P10 * f20 + P11 * f21 + P12 * f22) * rj
+    sig[e, 2, 2] = (P20 * f20 + P21 * f21 + P22 * f22) * rj
     sig[e, 1, 0] = sig[e, 0, 1]
     sig[e, 2, 0] = sig[e, 0, 2]
     sig[e, 2, 1] = sig[e, 1, 2]
+    a0, a1, a2 = frames[e, 0, 0], frames[e, 0, 1], frames[e, 0, 2]
+    p0, p1, p2 = frames[e, 1, 0], frames[e, 1, 1], frames[e, 1, 2]
+    n0, n1, n2 = frames[e, 2, 0], frames[e, 2, 1], frames[e, 2, 2]
     # stable-step bound (Gershgorin on G^½ A G^½, G diagonal in the material frame)
     g1, g2, g3 = gdir[e, 0], gdir[e, 1], gdir[e, 2]
     r1 = g1 * k1 + math.sqrt(g1 * g2) * q12 + math.sqrt(g1 * g3) * q13
     r2 = g2 * k2 + math.sqrt(g1 * g2) * q12 + math.sqrt(g2 * g3) * q23
     r3 = g3 * k3 + math.sqrt(g1 * g3) * q13 + math.sqrt(g2 * g3) * q23
-    r4 = (g1 + g2) * w[12]
-    r5 = (g1 + g3) * w[13]
-    r6 = (g2 + g3) * w[14]
+    r4 = (g1 + g2) * t12
+    r5 = (g1 + g3) * t13
+    r6 = (g2 + g3) * t23
     lam = max(r1, r2, r3, r4, r5, r6)
     om2 = 8.0 * lam / rho[e]
     kdir[e, 0], kdir[e, 1], kdir[e, 2] = k1, k2, k3
-    # hourglass amplitudes along the reference material directions (see module doc)
-    ua0, ua1, ua2 = a0, a1, a2
-    ub0, ub1, ub2 = p0, p1, p2
-    un0, un1, un2 = n0, n1, n2
+    # hourglass along the reference material directions (see the module doc):
+    # H_m = Σ_a γ_ma x_a, q_im = H_m · d_i, Q_im += k_i Δq_im, f_a += Σ_m γ_ma Σ_i Q_im d_i
+    T00 = T01 = T02 = T10 = T11 = T12 = T20 = T21 = T22 = T30 = T31 = T32 = 0.0
     if hg_coef > 0.0:
-        # incremental: Q_ik += k_i Δq_ik, with q and Q kept in work[e, 15:27] and [27:39]
-        # stiffnesses frozen per coupling step in work[e, 39:42] (see the module doc)
-        kh1, kh2, kh3 = w[39], w[40], w[41]
-        dw = 0.0
-        for m in range(4):
-            q1 = q2 = q3 = 0.0
-            for a in range(8):
-                n = cells[e, a]
-                ga = gamma[e, m, a]
-                q1 += ga * (x[n, 0] * ua0 + x[n, 1] * ua1 + x[n, 2] * ua2)
-                q2 += ga * (x[n, 0] * ub0 + x[n, 1] * ub1 + x[n, 2] * ub2)
-                q3 += ga * (x[n, 0] * un0 + x[n, 1] * un1 + x[n, 2] * un2)
-            iq, iQ = 15 + 3 * m, 27 + 3 * m
-            d1, d2, d3 = q1 - w[iq], q2 - w[iq + 1], q3 - w[iq + 2]
-            t1 = w[iQ] + kh1 * d1
-            t2 = w[iQ + 1] + kh2 * d2
-            t3 = w[iQ + 2] + kh3 * d3
-            dw += 0.5 * ((w[iQ] + t1) * d1 + (w[iQ + 1] + t2) * d2 + (w[iQ + 2] + t3) * d3)
-            w[iq], w[iq + 1], w[iq + 2] = q1, q2, q3
-            w[iQ], w[iQ + 1], w[iQ + 2] = t1, t2, t3
-            for a in range(8):
-                ga = gamma[e, m, a]
-                fe[e, a, 0] += ga * (t1 * ua0 + t2 * ub0 + t3 * un0)
-                fe[e, a, 1] += ga * (t1 * ua1 + t2 * ub1 + t3 * un1)
-                fe[e, a, 2] += ga * (t1 * ua2 + t2 * ub2 + t3 * un2)
-        ehg[e] += dw
+        h00 = h01 = h02 = h10 = h11 = h12 = h20 = h21 = h22 = h30 = h31 = h32 = 0.0
+        for a in range(8):
+            n = cells[e, a]
+            x0, x1, x2 = x[n, 0], x[n, 1], x[n, 2]
+            g = gamma[e, 0, a]
+            h00 += g * x0
+            h01 += g * x1
+            h02 += g * x2
+            g = gamma[e, 1, a]
+            h10 += g * x0
+            h11 += g * x1
+            h12 += g * x2
+            g = gamma[e, 2, a]
+            h20 += g * x0
+            h21 += g * x1
+            h22 += g * x2
+            g = gamma[e, 3, a]
+            h30 += g * x0
+            h31 += g * x1
+            h32 += g * x2
+        # stiffnesses frozen per coupling step in work[e, 39:42]
+        kh1, kh2, kh3 = work[e, 39], work[e, 40], work[e, 41]
+        T00, T01, T02, dw0 = _hourglass_mode(work, e, 0, kh1, kh2, kh3, h00, h01, h02, a0, a1, a2,
+                                             p0, p1, p2, n0, n1, n2)
+        T10, T11, T12, dw1 = _hourglass_mode(work, e, 1, kh1, kh2, kh3, h10, h11, h12, a0, a1, a2,
+                                             p0, p1, p2, n0, n1, n2)
+        T20, T21, T22, dw2 = _hourglass_mode(work, e, 2, kh1, kh2, kh3, h20, h21, h22, a0, a1, a2,
+                                             p0, p1, p2, n0, n1, n2)
+        T30, T31, T32, dw3 = _hourglass_mode(work, e, 3, kh1, kh2, kh3, h30, h31, h32, a0, a1, a2,
+                                             p0, p1, p2, n0, n1, n2)
+        ehg[e] += dw0 + dw1 + dw2 + dw3
         om2 = max(om2, max(kh1, kh2, kh3) / (rho[e] * v0))
+    # f_a = V0 P B̄_a + hourglass
+    for a in range(8):
+        b0, b1, b2 = bmat[e, a, 0], bmat[e, a, 1], bmat[e, a, 2]
+        g0, g1, g2, g3 = gamma[e, 0, a], gamma[e, 1, a], gamma[e, 2, a], gamma[e, 3, a]
+        fe[e, a, 0] = (v0 * (P00 * b0 + P01 * b1 + P02 * b2)
+                       + g0 * T00 + g1 * T10 + g2 * T20 + g3 * T30)
+        fe[e, a, 1] = (v0 * (P10 * b0 + P11 * b1 + P12 * b2)
+                       + g0 * T01 + g1 * T11 + g2 * T21 + g3 * T31)
+        fe[e, a, 2] = (v0 * (P20 * b0 + P21 * b1 + P22 * b2)
+                       + g0 * T02 + g1 * T12 + g2 * T22 + g3 * T32)
     omega2[e] = om2
 
 

@@ -195,7 +195,7 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
 PARALLEL_MIN_ELEMENTS = 4000
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
                      mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
                      fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):
@@ -214,7 +214,7 @@ def _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, m
         fint[n, 0], fint[n, 1], fint[n, 2] = s0, s1, s2
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, error_model="numpy")
 def _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
                        mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
                        fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):

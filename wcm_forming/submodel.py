@@ -289,6 +289,14 @@ class FormingSubmodel(Submodel):
         except ValueError as exc:
             raise SceneError([("mesh", str(exc))]) from None
         self.vol0 = vol
+        frames = np.ascontiguousarray(mesh.frames, dtype=float)
+        if not np.allclose(np.einsum("mij,mkj->mik", frames, frames), np.eye(3), atol=1e-9) \
+                or np.any(np.linalg.det(frames) <= 0):
+            raise SceneError([("mesh", "material frames must be right-handed orthonormal "
+                                       "(rows fiber a, perpendicular b, normal n = a × b)")])
+        self.bbar = bbar
+        # the kernel works in the material frame: B̃_a = R0 B̄_a
+        bmat = np.ascontiguousarray(np.einsum("mai,mdi->mad", bbar, frames))
         phi0 = np.array(registry.read("initial_fiber_volume_content"), dtype=float)
         self.phi0 = phi0
         # materials
@@ -328,7 +336,7 @@ class FormingSubmodel(Submodel):
         self.kdir = np.zeros((ne, 3))
         self.jac = np.ones(ne)
         self.work = np.zeros((ne, 42))   # material scratch, hourglass q, Q and k
-        self.el = (mesh.cells, bbar, vol, gamma, gdir, bsq, np.ascontiguousarray(mesh.frames),
+        self.el = (mesh.cells, bmat, vol, gamma, gdir, bsq, frames,
                    mat, phi0, mem_kind, mem_row, comp_kind, comp_row,
                    np.asarray(tptr, dtype=np.int64), np.concatenate(tx), np.concatenate(ty),
                    np.concatenate(tm), float(p["hourglass"]["stiffness"]), self.rho, self.fe,
@@ -670,8 +678,7 @@ class FormingSubmodel(Submodel):
         return out
 
     def deformation_gradients(self):
-        bbar = self.el[1]
-        return np.einsum("mai,maj->mij", self.x[self.mesh.cells], bbar)
+        return np.einsum("mai,maj->mij", self.x[self.mesh.cells], self.bbar)
 
     def _publish(self):
         reg, s = self.registry, self.section
