@@ -113,7 +113,7 @@ def element_geometry(points, cells, frames):
 
 # ---------------------------------------------------------------------------------------
 # compaction laws (kind codes of wcm_forming.compaction)
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def compaction_pressure(kind, rows, k, tx, ty, tm, t0, t1, phi):
     """Compressive pressure p(φ) and dp/dφ of a compaction law (kernel form)."""
     if kind == 0:
@@ -167,7 +167,7 @@ def compaction_pressure(kind, rows, k, tx, ty, tm, t0, t1, phi):
     return p, dp
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
     """S in the material frame and its tangents (kernel form), as a 15-tuple.
 
@@ -197,7 +197,7 @@ def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
             r4 + 3 * r5 * g * g, r6, r7)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def _hourglass_mode(w, e, m, kh1, kh2, kh3, h0, h1, h2, a0, a1, a2, p0, p1, p2, n0, n1, n2):
     """One hourglass mode: amplitudes q_i = H·d_i, incremental Q_i += k_i Δq_i (state in
     w[e, 15+3m:18+3m] and w[e, 27+3m:30+3m]); returns Σ_i Q_i d_i and the work."""
@@ -216,7 +216,7 @@ def _hourglass_mode(w, e, m, kh1, kh2, kh3, h0, h1, h2, a0, a1, a2, p0, p1, p2, 
             t1 * a2 + t2 * p2 + t3 * n2, dw)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
                   mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
                   fe, sig, omega2, ehg, kdir, jac, work):

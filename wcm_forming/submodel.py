@@ -464,14 +464,9 @@ class FormingSubmodel(Submodel):
             quads = mesh.region_faces(region)
             area = nodal_areas(mesh.points, quads, mesh.n_nodes)
             nodes = np.flatnonzero(area > 0)
-            # the element under each node: the boundary element owning one of its quads
+            # the element under each node: the element owning one of its quads
             owner = np.zeros(mesh.n_nodes, dtype=np.int64)
-            qkey = {tuple(sorted(q)): None for q in quads}
-            for e, cell in enumerate(mesh.cells):
-                for f in hexgeom.FACES:
-                    key = tuple(sorted(cell[f]))
-                    if key in qkey:
-                        owner[cell[f]] = e
+            owner[quads.ravel()] = np.repeat(self._quad_owners(mesh, quads), 4)
             for i in nodes:
                 e = owner[i]
                 pr_node.append(i)
@@ -489,6 +484,17 @@ class FormingSubmodel(Submodel):
         self.tool_state0 = (p0.copy(),)
         self.tools_arr = (p0, nrm, mode, th, thk, mass, np.zeros(nt), np.zeros(nt), mu, tau,
                           ktr, fh, np.zeros((nt, 3)))
+
+    @staticmethod
+    def _quad_owners(mesh, quads):
+        """Element of each boundary quad (matched on its sorted node ids)."""
+        faces = np.sort(mesh.cells[:, hexgeom.FACES].reshape(-1, 4), axis=1)
+        keys = np.concatenate([np.sort(quads, axis=1), faces])
+        _, inv = np.unique(keys, axis=0, return_inverse=True)
+        inv = inv.ravel()
+        owner_of = np.empty(inv.max() + 1, dtype=np.int64)
+        owner_of[inv[len(quads):]] = np.repeat(np.arange(mesh.n_elements), 6)
+        return owner_of[inv[:len(quads)]]
 
     def _preload(self, mesh):
         """Move touching tools into the stack so the pre-strained stack starts in equilibrium.
