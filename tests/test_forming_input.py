@@ -68,6 +68,10 @@ def test_tool_inside_the_stack_at_t0():
            "tools[0]", "inside the stack at t = 0")
 
 
+def test_tool_on_a_region_without_a_direction():
+    expect(lambda s: s["tools"][0].update(side="all"), "tools[0].normal", "not a flat side")
+
+
 def test_region_missing():
     expect(lambda s: s["tools"][0].update(side="roof"), "tools[0].side",
            "region 'roof' is not in the mesh")

@@ -237,6 +237,15 @@ class FormingSubmodel(Submodel):
                 problems.append((f"{path}.side", f"region '{region}' has no boundary faces "
                                                  "for the tool to touch"))
                 continue
+            if tool["normal"] is None:
+                q = mesh.points[mesh.region_faces(region)]
+                mean = np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]).sum(axis=0)
+                total = np.linalg.norm(np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]),
+                                       axis=1).sum()
+                if np.linalg.norm(mean) < 0.5 * total:
+                    problems.append((f"{path}.normal", f"region '{region}' is not a flat side "
+                                                       "of the stack: give the tool's normal"))
+                    continue
             p, n = self._tool_plane(mesh, tool)
             gap = (mesh.points - p) @ n
             if gap.min() < -1e-9 * size:
