@@ -50,7 +50,7 @@ def moved(mesh, k, n_updates=50):
 class Stand:
     """A flow submodel on a registry whose geometry this script publishes (as forming)."""
 
-    def __init__(self, mesh, law=None, strength="symmetric"):
+    def __init__(self, mesh, law=None, strength="symmetric", degree=1):
         self.mesh = mesh
         self.v0 = mesh.volumes()
         reg = FieldRegistry(mesh.n_nodes, mesh.n_elements)
@@ -68,7 +68,8 @@ class Stand:
         self.publish(mesh.points)
         flow = {"viscosity": MU, "permeability": law or {"law": "exponential"},
                 "initial_fill": ["all"], "vents": ["right"],
-                "solver": {"kind": "amg", "rtol": 1e-8, "strength": strength}}
+                "solver": {"kind": "amg", "rtol": 1e-8, "strength": strength,
+                           "prolongator_degree": degree}}
         self.model = FlowSubmodel(validate(FlowSubmodel.schema, flow), None)
         self.model.setup(reg, mesh)
         self.t = 0.0
@@ -187,14 +188,15 @@ def main_benchmark(n_updates, n_baseline):
     print(f"  {'(other)':10s} {to - np.mean([sum(t.values()) for t in tms]):.4f}")
 
 
-def scaling(sizes, n_updates=6):
-    print("\n# scaling: fresh hierarchy on the first update, reused after; source law, 90°")
+def scaling(sizes, n_updates=6, degree=1):
+    print(f"\n# scaling: fresh hierarchy on the first update, reused after; source law, 90°; "
+          f"prolongator_degree = {degree}")
     print(f"{'size':>5} {'nodes':>8} {'s/update':>9} {'us/node':>8} {'it first':>8} "
           f"{'it mean':>7} {'assembly':>8} {'amg setup':>9} {'solve':>7} {'build(s)':>8}")
     for name in sizes:
         nx, ny, nz = SIZES[name]
         mesh = stack_mesh((100.0, 10.0), (nx, ny), [2.0], angles=90.0, elements_through=nz)
-        stand = Stand(mesh)
+        stand = Stand(mesh, degree=degree)
         rows = [stand.update(moved(mesh, k)) for k in range(1, n_updates + 1)]
         later = rows[1:]
         w = np.mean([r[0] for r in later])
@@ -249,6 +251,7 @@ if __name__ == "__main__":
     ap.add_argument("--sizes", default="5k,40k,300k,600k",
                     help="comma-separated subset of " + ",".join(SIZES))
     ap.add_argument("--aniso-sizes", default="5k,40k")
+    ap.add_argument("--degrees", default="1,2", help="prolongator degrees of the scaling table")
     ap.add_argument("--skip-main", action="store_true")
     a = ap.parse_args()
     import numba
@@ -260,6 +263,7 @@ if __name__ == "__main__":
     if not a.skip_main:
         main_benchmark(a.updates, a.baseline_updates)
     if a.sizes:
-        scaling(a.sizes.split(","))
+        for d in a.degrees.split(","):
+            scaling(a.sizes.split(","), degree=int(d))
     if a.aniso_sizes:
         anisotropy(a.aniso_sizes.split(","))

@@ -8,8 +8,7 @@ Examples
 --------
 >>> import scipy.sparse as sp, numpy as np
 >>> A = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(50, 50), format="csr")
->>> s = make_solver({"kind": "amg", "rtol": 1e-10, "maxiter": 100, "strength": "symmetric",
-...                  "theta": 0.0, "rebuild_factor": 1.5})
+>>> s = make_solver(SCHEMA.check({"kind": "amg", "rtol": 1e-10}, "solver", None))
 >>> x = s.solve(A, np.ones(50))
 >>> bool(np.allclose(A @ x, 1.0, atol=1e-8))
 True
@@ -26,10 +25,12 @@ from pyamg.relaxation.smoothing import change_smoothers
 from wcm_core.errors import RunError
 from wcm_core.schema import Choice, Float, Int, Section
 
-from .krylov import pcg
+from . import krylov
 
-#: symmetric Gauss-Seidel keeps the V-cycle symmetric (required by CG)
-SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
+#: pre- and post-smoother; a forward sweep before and a backward sweep after keep the
+#: V-cycle symmetric (required by CG)
+PRE = ("gauss_seidel", {"sweep": "symmetric"})
+POST = ("gauss_seidel", {"sweep": "symmetric"})
 
 SCHEMA = Section({
     "kind": Choice(("amg", "direct"), "amg", "Pressure solver: pyamg smoothed-aggregation "
@@ -40,6 +41,9 @@ SCHEMA = Section({
     "strength": Choice(("symmetric", "evolution"), "symmetric", "AMG strength of connection; "
                        "\"evolution\" follows strong anisotropy and thin elements."),
     "theta": Float(0.0, "Threshold of the symmetric strength of connection.", "1", ge=0, lt=1),
+    "prolongator_degree": Int(1, "Jacobi steps smoothing the AMG tentative prolongator; 2 "
+                              "gives fewer CG iterations on large meshes (denser coarse levels, "
+                              "slower setup).", ge=1, le=3),
     "rebuild_factor": Float(1.5, "Rebuild the AMG hierarchy when a solve needs more than "
                             "this factor times the iterations right after the last rebuild.",
                             "1", ge=1),
@@ -127,18 +131,19 @@ class AMGSolver:
         # large positive off-diagonals in the matrix); it costs a slower setup
         strength = (("symmetric", {"theta": p["theta"]}) if p["strength"] == "symmetric"
                     else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 2.0}))
+        smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": p["prolongator_degree"]})
         t0 = time.perf_counter()
         self.ml = pyamg.smoothed_aggregation_solver(A, B=np.ones((A.shape[0], 1)),
                                                     strength=strength, max_coarse=500,
                                                     coarse_solver="splu",
-                                                    presmoother=SMOOTHER,
-                                                    postsmoother=SMOOTHER)
+                                                    presmoother=PRE, postsmoother=POST,
+                                                    smooth=smooth)
         self.stats["setup_time"] += time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.base_iterations = None
 
     def _cg(self, A, b, x0):
-        return pcg(A, b, x0, self.ml, self.params["rtol"], self.params["maxiter"])
+        return krylov.pcg(A, b, x0, self.ml, self.params["rtol"], self.params["maxiter"])
 
     def solve(self, A, b, x0=None, free=None):
         """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``.
@@ -163,7 +168,7 @@ class AMGSolver:
             # (forward) sweep: the preconditioner turns non-symmetric and CG stalls. Swap
             # the fine matrix and set the symmetric smoothers again instead.
             self.ml.levels[0].A = A
-            change_smoothers(self.ml, SMOOTHER, SMOOTHER)
+            change_smoothers(self.ml, PRE, POST)
             self.stats["setup_time"] += time.perf_counter() - t0
         t0 = time.perf_counter()
         x, info, res = self._cg(A, b, x0)

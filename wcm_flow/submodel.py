@@ -264,6 +264,36 @@ class FlowSubmodel(Submodel):
                 q += evaluate_history(inl["spec"]["flow_rate"], t) * w
         return q
 
+    def _pressure(self, asm, fixed, p_in, b, dt, tau, st, t):
+        """Pressure with p = p_in on ``fixed`` nodes and A p = b on the others."""
+        free = ~fixed
+        if not free.any():
+            return np.where(self.pin, p_in, 0.0)
+        if not fixed.any():
+            raise RunError(f"flow: the part is full at t = {t + tau:g} s and has no vent and no "
+                           f"pressure inlet: the pressure is undetermined (singular system)",
+                           {"t": t + tau})
+        key = (fixed, p_in, b)
+        if self._rigid and self._last is not None and all(
+                np.array_equal(u, v) for u, v in zip(key, self._last[0])):
+            return self._last[1].copy()      # same system as the last solve
+        tb = time.perf_counter()
+        data, rhs = _solver.apply_dirichlet(self.pattern, asm.data, b, fixed, p_in)
+        x0 = np.where(fixed, p_in, self._guess(dt, tau))
+        self.timings["boundary"] += time.perf_counter() - tb
+        p = self.solver.solve(self.pattern.matrix(data), rhs, x0, free=free)
+        ss = self.solver.stats
+        self.timings["amg_setup"] += ss["setup_time"]
+        self.timings["solve"] += ss["solve_time"]
+        p[fixed] = p_in[fixed]
+        st["solves"] += 1
+        st["cg_iterations"] += ss["iterations"]
+        st["cg_iterations_max"] = max(st["cg_iterations_max"], ss["iterations"])
+        st["amg_rebuilds"] += int(ss.get("rebuilt", False))
+        st["residual"] = max(st["residual"], ss["residual"])
+        self._last = ((fixed.copy(), p_in.copy(), np.array(b, copy=True)), p.copy())
+        return p
+
     def _guess(self, dt, tau):
         """Initial CG guess: the pressure extrapolated linearly from the last two steps
         (first sub-step of a step on a moving mesh), else the last pressure."""
@@ -305,42 +335,12 @@ class FlowSubmodel(Submodel):
             # solver residual that leaves R a hair below P must not reopen a front
             self.filled |= self.resin >= (1.0 - tol) * pore
             filled = self.filled
-            fixed = ~filled | self.vent | self.pin
-            free = ~fixed
             g = self._gravity_load(asm, filled)
-            if free.any():
-                if not fixed.any():
-                    raise RunError(
-                        f"flow: the part is full at t = {t + tau:g} s and has no vent and no "
-                        f"pressure inlet: the pressure is undetermined (singular system)",
-                        {"t": t + tau})
-                b = g - s + q_in
-                key = (fixed, p_in, b)
-                if self._rigid and self._last is not None and all(
-                        np.array_equal(u, v) for u, v in zip(key, self._last[0])):
-                    p = self._last[1].copy()      # same system as the last solve
-                    ss = {"iterations": 0, "residual": 0.0}
-                else:
-                    tb = time.perf_counter()
-                    data, rhs = _solver.apply_dirichlet(self.pattern, asm.data, b, fixed, p_in)
-                    x0 = np.where(fixed, p_in, self._guess(dt, tau))
-                    self.timings["boundary"] += time.perf_counter() - tb
-                    p = self.solver.solve(self.pattern.matrix(data), rhs, x0, free=free)
-                    self.timings["amg_setup"] += self.solver.stats["setup_time"]
-                    self.timings["solve"] += self.solver.stats["solve_time"]
-                    p[fixed] = p_in[fixed]
-                    ss = self.solver.stats
-                    st["solves"] += 1
-                    self._last = ((fixed.copy(), p_in.copy(), np.array(b, copy=True)),
-                                  p.copy())
-                st["cg_iterations"] += ss["iterations"]
-                st["cg_iterations_max"] = max(st["cg_iterations_max"], ss["iterations"])
-                st["amg_rebuilds"] += int(ss.get("rebuilt", False))
-                st["residual"] = max(st["residual"], ss["residual"])
-            else:
-                p = np.where(self.pin, p_in, 0.0)
-            inflow = g - A @ p + q_in           # net resin inflow per node (mm³/s)
             active = ~filled & ~self.vent & ~self.pin
+            fixed = ~filled | self.vent | self.pin
+            b = g + q_in - s
+            p = self._pressure(asm, fixed, p_in, b, dt, tau, st, t)
+            inflow = g - A @ p + q_in           # net resin inflow per node (mm³/s)
             h = fill_step_limit(self.resin, pore, s, inflow, active, dt - tau)
             if dt - tau - h <= 1e-12 * dt:
                 h = dt - tau
@@ -357,9 +357,15 @@ class FlowSubmodel(Submodel):
             self.resin[over] = pore1[over]
             if np.any(self.resin < -tol * pore1):
                 a = int(np.argmin(self.resin / pore1))
-                raise RunError(f"flow: resin is drawn out of the empty control volume of node "
-                               f"{a} at t = {t + tau_new:g} s (negative pressure; cavitation "
-                               f"and drainage are not modelled)", {"node": a, "t": t + tau_new})
+                raise RunError(
+                    f"flow: resin is drawn out of the empty control volume of node {a} at "
+                    f"t = {t + tau_new:g} s (net inflow {inflow[a]:.3g} mm³/s). Either the "
+                    f"pressure is negative nearby (cavitation and drainage are not modelled), "
+                    f"or the trilinear Darcy matrix has positive off-diagonal couplings: "
+                    f"anisotropic K on elements not stretched with it (e.g. K1/K2 = 4 on square "
+                    f"elements; use element sizes in the ratio sqrt(K1/K2)) or elements much "
+                    f"thinner than wide under a through-thickness pressure gradient",
+                    {"node": a, "t": t + tau_new, "inflow": float(inflow[a])})
             self.p = p
             tau = tau_new
             st["substeps"] += 1
