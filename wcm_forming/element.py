@@ -85,8 +85,9 @@ def element_geometry(points, cells, frames):
         Reference volumes V0.
     gamma : ndarray (m, 4, 8)
         Flanagan–Belytschko hourglass vectors.
-    gdir : ndarray (m, 3)
-        Σ_a (B̄_a · d_i)² in the material directions (1/(2 L_i²) for a brick).
+    gdir : ndarray (m, 6)
+        g_i = Σ_a (B̄_a · d_i)² in the material directions (1/(2 L_i²) for a brick), then
+        √(g1 g2), √(g1 g3), √(g2 g3) for the step bound.
     bsq : ndarray (m,)
         Σ_a |B̄_a|².
     """
@@ -104,8 +105,8 @@ def element_geometry(points, cells, frames):
     bbar = np.einsum("mqai,mq->mai", grad, det) / vol[:, None, None]
     hx = np.einsum("ka,mai->mki", HOURGLASS_BASE, xe)       # h_k · X_i
     gamma = (HOURGLASS_BASE[None] - np.einsum("mki,mai->mka", hx, bbar)) / 8.0
-    gdir = np.einsum("mai,mdi->mda", bbar, frames) ** 2
-    gdir = gdir.sum(axis=2)
+    g = (np.einsum("mai,mdi->mda", bbar, frames) ** 2).sum(axis=2)
+    gdir = np.concatenate([g, np.sqrt(g[:, [0, 0, 1]] * g[:, [1, 2, 2]])], axis=1)
     bsq = np.einsum("mai,mai->m", bbar, bbar)
     return (np.ascontiguousarray(bbar), vol, np.ascontiguousarray(gamma),
             np.ascontiguousarray(gdir), bsq)
@@ -265,9 +266,10 @@ def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, m
     k1 = max(s11, 0.0) + caa * d11
     k2 = max(s22, 0.0) + cpp * d22
     k3 = max(s33, 0.0) + cnn * d33
-    q12 = math.sqrt(caa * cpp) * c12
-    q13 = math.sqrt(caa * cnn) * c13
-    q23 = math.sqrt(cpp * cnn) * c23
+    # couplings λ_i λ_j |∂S_ii/∂E_jj|, with λ_i λ_j ≤ (λ_i² + λ_j²)/2 (no square roots)
+    q12 = 0.5 * (caa + cpp) * c12
+    q13 = 0.5 * (caa + cnn) * c13
+    q23 = 0.5 * (cpp + cnn) * c23
     # compaction on the thickness stretch λ3 = 1/sqrt(n0·C⁻¹·n0) = 1/sqrt(C̃⁻¹_33)
     ck = comp_kind[k]
     if ck != 0:
@@ -314,9 +316,10 @@ def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, m
     n0, n1, n2 = frames[e, 2, 0], frames[e, 2, 1], frames[e, 2, 2]
     # stable-step bound (Gershgorin on G^½ A G^½, G diagonal in the material frame)
     g1, g2, g3 = gdir[e, 0], gdir[e, 1], gdir[e, 2]
-    r1 = g1 * k1 + math.sqrt(g1 * g2) * q12 + math.sqrt(g1 * g3) * q13
-    r2 = g2 * k2 + math.sqrt(g1 * g2) * q12 + math.sqrt(g2 * g3) * q23
-    r3 = g3 * k3 + math.sqrt(g1 * g3) * q13 + math.sqrt(g2 * g3) * q23
+    w12, w13, w23 = gdir[e, 3] * q12, gdir[e, 4] * q13, gdir[e, 5] * q23
+    r1 = g1 * k1 + w12 + w13
+    r2 = g2 * k2 + w12 + w23
+    r3 = g3 * k3 + w13 + w23
     r4 = (g1 + g2) * t12
     r5 = (g1 + g3) * t13
     r6 = (g2 + g3) * t23

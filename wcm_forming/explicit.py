@@ -17,6 +17,11 @@ reactions, tools), contact work (penalty storage + friction dissipation, taken o
 relative velocity between node and tool) and damping. A balance error above half of
 the largest energy (after the first 50 steps) stops the run: that is what an unstable
 step looks like.
+
+Developers: numba's on-disk cache (``cache=True``) of the functions here does not notice
+edits of :mod:`wcm_forming.element` (the element kernel is compiled into them). After
+changing element.py, delete ``wcm_forming/__pycache__/*.nbi`` (or touch this file), or
+runs use the old element. Installed packages are not affected (all files change).
 """
 
 from __future__ import annotations
