@@ -204,10 +204,15 @@ PARALLEL_MIN_ELEMENTS = 4000
 def _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
                      mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
                      fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):
+    nbad = 0
+    ehg_sum = 0.0
     for e in range(cells.shape[0]):
         element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
                       mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
                       rho, fe, sig, omega2, ehg, kdir, jac, work)
+        ehg_sum += ehg[e]
+        if not jac[e] > 0.0:
+            nbad += 1
     flat = fe.reshape(-1, 3)
     for n in range(fint.shape[0]):
         s0 = s1 = s2 = 0.0
@@ -217,6 +222,7 @@ def _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, m
             s1 += flat[i, 1]
             s2 += flat[i, 2]
         fint[n, 0], fint[n, 1], fint[n, 2] = s0, s1, s2
+    return nbad, ehg_sum
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -224,10 +230,15 @@ def _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0,
                        mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
                        fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):
     # each element writes only its own rows of fe; nodes gather through the CSR map
+    nbad = 0
+    ehg_sum = 0.0
     for e in prange(cells.shape[0]):
         element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
                       mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
                       rho, fe, sig, omega2, ehg, kdir, jac, work)
+        ehg_sum += ehg[e]
+        if not jac[e] > 0.0:
+            nbad += 1
     flat = fe.reshape(-1, 3)
     for n in prange(fint.shape[0]):
         s0 = s1 = s2 = 0.0
@@ -237,6 +248,7 @@ def _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0,
             s1 += flat[i, 1]
             s2 += flat[i, 2]
         fint[n, 0], fint[n, 1], fint[n, 2] = s0, s1, s2
+    return nbad, ehg_sum
 
 
 @njit(cache=True)
@@ -252,13 +264,15 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
      tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
     h_ptr, h_t, h_v = hist
     if cells.shape[0] >= PARALLEL_MIN_ELEMENTS:
-        _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
-                           mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
-                           rho, fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint)
+        nbad, ehg_sum = _elements_parallel(
+            x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
+            comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, omega2,
+            ehg, kdir, jac, work, node_ptr, node_ent, fint)
     else:
-        _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
-                         mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
-                         rho, fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint)
+        nbad, ehg_sum = _elements_serial(
+            x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
+            comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, omega2,
+            ehg, kdir, jac, work, node_ptr, node_ent, fint)
     for T in range(tool_p0.shape[0]):
         tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
                    h_ptr, h_t, h_v, tool_pos, tool_vel)
@@ -271,6 +285,7 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
         T = pr_tool[j]
         for i in range(3):
             tool_force[T, i] += pr_fc[j, i]
+    return nbad, ehg_sum
 
 
 @njit(cache=True)
@@ -292,6 +307,48 @@ def critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_k0, pr_k1, tool_m
                     ks += max(pr_k0[j], pr_k1[j]) * pr_area[j]
             wc = max(wc, ks / tool_mass[T])
     return wm + wc
+
+
+#: below this many nodes the nodal passes run serially
+PARALLEL_MIN_NODES = 5000
+
+
+def _make_nodal(parallel):
+    loop = prange if parallel else range
+
+    def predict(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew):
+        """a = f/m with f = f_ext + f_contact − f_int − α m v; v^{n+½} = v^{n−½} + Δt a."""
+        for n in loop(m_node.shape[0]):
+            m = m_node[n]
+            for i in range(3):
+                f = (fext[n, i] + fbc[n, i] + fcon[n, i] - fint[n, i]
+                     - alpha * m * vhalf[n, i])
+                ftot[n, i] = f
+                vnew[n, i] = vhalf[n, i] + dt_avg * f / m
+
+    def update(first, dt, alpha, m_node, vhalf, vnew, x, fext, fbc, fint):
+        """Powers at t (v^n = ½(v^{n−½} + v^{n+½})), then v ← v^{n+½}, x ← x + Δt v."""
+        ke = p_int = p_ext = p_damp = 0.0
+        for n in loop(m_node.shape[0]):
+            m = m_node[n]
+            for i in range(3):
+                vo = vhalf[n, i]
+                vw = vnew[n, i]
+                vn = vo if first else 0.5 * (vo + vw)
+                ke += 0.5 * m * vn * vn
+                p_int += fint[n, i] * vn
+                p_ext += (fext[n, i] + fbc[n, i]) * vn
+                p_damp += alpha * m * vo * vn
+                vhalf[n, i] = vw
+                x[n, i] += dt * vw
+        return ke, p_int, p_ext, p_damp
+
+    kw = {"cache": True, "parallel": True} if parallel else {"cache": True}
+    return njit(**kw)(predict), njit(**kw)(update)
+
+
+_predict_serial, _update_serial = _make_nodal(False)
+_predict_parallel, _update_parallel = _make_nodal(True)
 
 
 @njit(cache=True)
@@ -337,14 +394,11 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
             fv = history_value(bcf_hist[j], h_ptr, h_t, h_v, t)
             for i in range(3):
                 fbc[bcf_node[j], i] += bcf_share[j] * fv[i]
-        p_int = p_ext = p_con = p_damp = ke = 0.0
-        for n in range(nn):
-            m = m_node[n]
-            for i in range(3):
-                fd = alpha * m * vhalf[n, i]
-                f = fext[n, i] + fbc[n, i] + fcon[n, i] - fint[n, i] - fd
-                ftot[n, i] = f
-                vnew[n, i] = vhalf[n, i] + dt_avg * f / m
+        p_con = 0.0
+        if nn >= PARALLEL_MIN_NODES:
+            _predict_parallel(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew)
+        else:
+            _predict_serial(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew)
         # prescribed components: velocity from the prescribed position at t + dt
         p_reac = 0.0
         for j in range(bc_node.shape[0]):
@@ -357,15 +411,6 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
             reac = m_node[n] * (vnew[n, i] - vhalf[n, i]) / dt_avg - ftot[n, i]
             vn = vhalf[n, i] if first else 0.5 * (vhalf[n, i] + vnew[n, i])
             p_reac += reac * vn
-        # powers at t with v^n = ½(v^{n−½} + v^{n+½})
-        for n in range(nn):
-            m = m_node[n]
-            for i in range(3):
-                vn = vhalf[n, i] if first else 0.5 * (vhalf[n, i] + vnew[n, i])
-                ke += 0.5 * m * vn * vn
-                p_int += fint[n, i] * vn
-                p_ext += (fext[n, i] + fbc[n, i]) * vn
-                p_damp += alpha * m * vhalf[n, i] * vn
         for j in range(pr_node.shape[0]):
             n, T = pr_node[j], pr_tool[j]
             for i in range(3):
@@ -373,6 +418,8 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
                 p_con -= pr_fc[j, i] * (vn - tool_vel[T, i])
         # tools: force-controlled ones integrate their own motion, others do work
         p_tool = 0.0
+        ke = 0.0
+        p_damp = 0.0
         for T in range(nt):
             if tool_mode[T] == 1:
                 fpress = history_value(tool_fext[T], h_ptr, h_t, h_v, t)[0]
@@ -388,17 +435,21 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
             else:
                 for i in range(3):
                     p_tool += tool_force[T, i] * tool_vel[T, i]
+        # powers at t with v^n = ½(v^{n−½} + v^{n+½}), then v ← v^{n+½}, x ← x + Δt v
+        if nn >= PARALLEL_MIN_NODES:
+            ke_n, p_int, p_ext, pd = _update_parallel(first, dt, alpha, m_node, vhalf, vnew, x,
+                                                      fext, fbc, fint)
+        else:
+            ke_n, p_int, p_ext, pd = _update_serial(first, dt, alpha, m_node, vhalf, vnew, x,
+                                                    fext, fbc, fint)
+        ke += ke_n
+        p_damp += pd
         st[S_WINT] += p_int * dt_avg
         st[S_WEXT] += (p_ext + p_reac + p_tool) * dt_avg
         st[S_WTOOL] += p_tool * dt_avg
         st[S_ECON] += p_con * dt_avg
         st[S_EDAMP] += p_damp * dt_avg
         st[S_KE] = ke
-        # update positions
-        for n in range(nn):
-            for i in range(3):
-                vhalf[n, i] = vnew[n, i]
-                x[n, i] += dt * vnew[n, i]
         for T in range(nt):
             if tool_mode[T] == 1:
                 tool_s[T] += dt * tool_sdot[T]
@@ -410,19 +461,17 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
         st[S_DT_MIN] = min(st[S_DT_MIN], dt)
         st[S_DT_MAX] = max(st[S_DT_MAX], dt)
         st[S_STEPS] += 1
-        compute_forces(t, dt, True, x, vhalf, m_node, el, ct, tools, hist, fint, fcon, omega2,
-                       omega2_pairs, tool_pos, tool_vel)
+        nbad, ehg_sum = compute_forces(t, dt, True, x, vhalf, m_node, el, ct, tools, hist, fint,
+                                       fcon, omega2, omega2_pairs, tool_pos, tool_vel)
         # failure checks: inverted elements, non-finite values, energy blow-up
-        for e in range(jac.shape[0]):
-            if not jac[e] > 0.0:
-                out_int[0] = e
-                return INVERTED, t
+        if nbad > 0:
+            for e in range(jac.shape[0]):
+                if not jac[e] > 0.0:
+                    out_int[0] = e
+                    return INVERTED, t
         if not math.isfinite(ke) or not math.isfinite(p_int):
             return NONFINITE, t
-        st[S_EHG] = 0.0
-        ehg = el[21]
-        for e in range(ehg.shape[0]):
-            st[S_EHG] += ehg[e]
+        st[S_EHG] = ehg_sum
         bal = st[S_WEXT] + st[S_WMS] - (ke - st[S_KE0] + st[S_WINT] + st[S_ECON] + st[S_EDAMP])
         scale = max(abs(st[S_WEXT]), ke, abs(st[S_WINT]), abs(st[S_ECON]), 1e-14)
         # (not in the first steps: a velocity jump at t = 0 has an O(1) start-up error)
