@@ -21,6 +21,7 @@ from wcm_core.schema import (
     Str,
     Vector,
     evaluate_history,
+    validate,
 )
 
 from . import explicit as ex
@@ -163,8 +164,6 @@ class FormingSubmodel(Submodel):
 
     def __init__(self, params, scene):
         if not params:  # [forming] absent but materials/tools present: its defaults
-            from wcm_core.schema import validate
-
             params = validate(SCHEMA, {})
         super().__init__(params, scene)
         self.materials = scene.get("materials") or {}
@@ -180,7 +179,7 @@ class FormingSubmodel(Submodel):
             spec = m["compaction"]
             if spec is None and m["membrane"]["law"] == "udncf":
                 spec = {"law": "kit-exponential",
-                        **SectionDefaults.of(KitExponential.parameters)}
+                        **validate(KitExponential.parameters, {})}
             comp.append(make_compaction_law(spec))
         return mem, comp
 
@@ -490,7 +489,6 @@ class FormingSubmodel(Submodel):
                    np.asarray(pr_area, float), np.asarray(pr_elem, i64), np.asarray(pr_dir, i64),
                    kfac, np.zeros(npairs), np.zeros((npairs, 3)), np.zeros(npairs),
                    np.zeros((npairs, 3)), np.zeros(npairs), np.zeros(npairs), np.zeros(2))
-        self.tool_state0 = (p0.copy(),)
         self.tools_arr = (p0, nrm, mode, th, thk, mass, np.zeros(nt), np.zeros(nt), mu, tau,
                           ktr, fh, np.zeros((nt, 3)))
 
@@ -785,12 +783,9 @@ class FormingSubmodel(Submodel):
             nme = tool["name"]
             d[f"{nme}.force_x"], d[f"{nme}.force_y"], d[f"{nme}.force_z"] = f
             d[f"{nme}.force_normal"] = float(f @ self.tools_arr[1][T])
-            pos = self.tool_pos[T] - (self.tools_arr[0][T] if self.tools_arr[2][T] == 1
-                                      else self.tool_pos[T] * 0)
-            if self.tools_arr[2][T] == 1:
-                d[f"{nme}.displacement"] = float(self.tools_arr[6][T])
-            else:
-                d[f"{nme}.position_normal"] = float(pos @ self.tools_arr[1][T])
+            # along the normal, from the t = 0 (pre-loaded) plane; > 0 when pressing
+            d[f"{nme}.displacement"] = float((self.tool_pos[T] - self.tools_arr[0][T])
+                                             @ self.tools_arr[1][T])
         return d
 
     def summary(self):
@@ -814,13 +809,3 @@ class FormingSubmodel(Submodel):
             "tool_preload_penetration": {t["name"]: float(self.preload[T])
                                          for T, t in enumerate(self.tools)},
         }
-
-
-class SectionDefaults:
-    """Defaults of a law's parameter section (used for the udncf default compaction)."""
-
-    @staticmethod
-    def of(section):
-        from wcm_core.schema import validate
-
-        return dict(validate(section, {}))
