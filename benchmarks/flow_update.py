@@ -130,57 +130,69 @@ def baseline_update(mesh, x, pore_prev, law):
     return p, pore, tm, len(res) - 1
 
 
-def main_benchmark(n_updates, n_baseline):
-    nx, ny, nz = SIZES["40k"]
-    mesh = stack_mesh((100.0, 10.0), (nx, ny), [2.0], angles=90.0, elements_through=nz)
-    law = make_law({"law": "exponential"})
-    print(f"# one pressure update, {mesh.n_nodes} nodes, {mesh.n_elements} hexes")
-    # warm-up (numba compilation is cached on disk; first call still loads it)
-    Stand(stack_mesh((10.0, 1.0), (4, 2), [1.0], angles=90.0)).update(
-        stack_mesh((10.0, 1.0), (4, 2), [1.0]).points)
+def interleaved_run(mesh, law, n_updates, n_baseline):
+    """One measurement: baseline updates interleaved with the 50 optimised ones.
 
+    The machine is shared, so the two alternate and see the same background load.
+    """
     from skfem import Basis, ElementHex1
 
-    # interleaved: the machine is shared, so baseline and optimised updates alternate and
-    # see the same background load; wall and CPU (process) times are both reported
-    base, walls, cpus, tms, its = [], [], [], [], []
+    base, walls, tms, its = [], [], [], []
     pore = _pore_skfem(Basis(mesh.to_skfem(mesh.points), ElementHex1()),
                        np.full(mesh.n_elements, PHI0))
     stand = Stand(mesh)
     per = -(-n_updates // n_baseline)
-    k_opt = 0
+    k_opt, diff = 0, None
     for k in range(1, n_baseline + 1):
-        t0, c0 = time.perf_counter(), time.process_time()
+        t0 = time.perf_counter()
         p_base, pore, tm, it = baseline_update(mesh, moved(mesh, k, n_updates), pore, law)
-        base.append((time.perf_counter() - t0, tm, it, time.process_time() - c0))
-        if k == 1:   # the optimised run reaches the same geometry k = 1 first
-            w, tm1, it1 = stand.update(moved(mesh, 1, n_updates))
-            k_opt = 1
-            walls.append(w), tms.append(tm1), its.append(it1), cpus.append(np.nan)
-            diff = np.abs(stand.model.p - p_base).max() / np.abs(p_base).max()
+        base.append((time.perf_counter() - t0, tm, it))
         while k_opt < min(n_updates, k * per):
             k_opt += 1
-            c0 = time.process_time()
             w, tm1, it1 = stand.update(moved(mesh, k_opt, n_updates))
-            cpus.append(time.process_time() - c0)
             walls.append(w), tms.append(tm1), its.append(it1)
-    tb = np.mean([b[0] for b in base])
-    print(f"baseline: {tb:.3f} s per update (mean of {n_baseline}; median "
-          f"{np.median([b[0] for b in base]):.3f} s, CPU {np.mean([b[3] for b in base]):.3f} s); "
+            if k_opt == 1:   # same geometry as the first baseline update
+                diff = np.abs(stand.model.p - p_base).max() / np.abs(p_base).max()
+    return {"base": base, "walls": walls, "tms": tms, "its": its, "diff": diff,
+            "builds": stand.model.solver.stats["rebuilds"]}
+
+
+def main_benchmark(n_updates, n_baseline, repeats):
+    nx, ny, nz = SIZES["40k"]
+    mesh = stack_mesh((100.0, 10.0), (nx, ny), [2.0], angles=90.0, elements_through=nz)
+    law = make_law({"law": "exponential"})
+    print(f"# one pressure update, {mesh.n_nodes} nodes, {mesh.n_elements} hexes; "
+          f"{repeats} repeats of ({n_baseline} baseline + {n_updates} optimised updates, "
+          f"interleaved)")
+    # warm-up (numba compilation is cached on disk; first call still loads it)
+    Stand(stack_mesh((10.0, 1.0), (4, 2), [1.0], angles=90.0)).update(
+        stack_mesh((10.0, 1.0), (4, 2), [1.0]).points)
+    runs = []
+    for r in range(repeats):
+        run = interleaved_run(mesh, law, n_updates, n_baseline)
+        tb = np.mean([b[0] for b in run["base"]])
+        to = float(np.mean(run["walls"]))
+        print(f"repeat {r + 1}: baseline {tb:.3f} s, optimised {to:.4f} s (mean of "
+              f"{n_updates}), ratio {tb / to:.1f}x; medians "
+              f"{np.median([b[0] for b in run['base']]) / np.median(run['walls']):.1f}x")
+        runs.append((tb, to, run))
+    tb = min(r[0] for r in runs)
+    to = min(r[1] for r in runs)
+    run = min(runs, key=lambda r: r[1])[2]
+    base = min(runs, key=lambda r: r[0])[2]["base"]
+    walls, tms, its = run["walls"], run["tms"], run["its"]
+    print(f"baseline: {tb:.3f} s per update (best of {repeats} means of {n_baseline}); "
           + ", ".join(f"{k} {np.mean([b[1][k] for b in base]):.3f} s" for k in base[0][1])
           + f"; CG iterations {base[-1][2]}")
-    to = float(np.mean(walls))
-    print(f"optimised: {to:.4f} s per update (mean of {n_updates} moving-geometry updates); "
-          f"first {walls[0]:.3f} s (hierarchy build), later mean {np.mean(walls[1:]):.4f} s")
-    print(f"RATIO baseline / optimised = {tb / to:.1f}x  (target >= 40x); medians "
-          f"{np.median([b[0] for b in base]) / np.median(walls):.1f}x; CPU time "
-          f"{np.mean([b[3] for b in base]) / np.nanmean(cpus):.1f}x "
-          f"(CPU counts both threads of the compiled kernels)")
+    print(f"optimised: {to:.4f} s per update (best of {repeats} means of {n_updates} "
+          f"moving-geometry updates); first {walls[0]:.3f} s (hierarchy build), later mean "
+          f"{np.mean(walls[1:]):.4f} s")
+    print(f"RATIO baseline / optimised = {tb / to:.1f}x (target >= 40x); per repeat: "
+          + ", ".join(f"{r[0] / r[1]:.1f}x" for r in runs))
     print(f"CG iterations per update: first {its[0]}, min {min(its)}, max {max(its)}, mean "
-          f"{np.mean(its):.1f}; hierarchy builds {stand.model.solver.stats['rebuilds']} "
-          f"in {n_updates} updates")
-    print(f"pressure vs baseline at update 1: max rel. difference {diff:.2e} "
-          f"(2x2x2 vs 4x4x4 quadrature on curved hexes, solver tolerances)")
+          f"{np.mean(its):.1f}; hierarchy builds {run['builds']} in {n_updates} updates")
+    print(f"pressure vs baseline at update 1: max rel. difference {run['diff']:.2e} "
+          f"(2x2x2 vs 4x4x4 quadrature, solver tolerances)")
     print("breakdown, mean per update (s):")
     for key in tms[0]:
         print(f"  {key:10s} {np.mean([t[key] for t in tms]):.4f}"
@@ -248,6 +260,8 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--updates", type=int, default=50)
     ap.add_argument("--baseline-updates", type=int, default=3)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="repeat the interleaved measurement; best-of means are compared")
     ap.add_argument("--sizes", default="5k,40k,300k,600k",
                     help="comma-separated subset of " + ",".join(SIZES))
     ap.add_argument("--aniso-sizes", default="5k,40k")
@@ -261,7 +275,7 @@ if __name__ == "__main__":
           f"scikit-fem {skfem.__version__}; gauss points per hex: wcm 8, baseline "
           f"{len(hexgeom.GAUSS2) * 8}")
     if not a.skip_main:
-        main_benchmark(a.updates, a.baseline_updates)
+        main_benchmark(a.updates, a.baseline_updates, a.repeats)
     if a.sizes:
         for d in a.degrees.split(","):
             scaling(a.sizes.split(","), degree=int(d))

@@ -60,10 +60,10 @@ def test_gravity_load_of_hydrostatic_pressure():
 
 @pytest.mark.parametrize("strength", ["symmetric", "evolution"])
 def test_amg_cg_matches_direct(strength):
-    m, x = distorted_mesh(2)
     m = stack_mesh((20.0, 5.0), (24, 8), [1.0], angles=30.0, elements_through=4)
     x = m.points
     pat = DarcyPattern(m.cells, m.n_nodes)
+    indices, indptr = pat.indices.copy(), pat.indptr.copy()
     a = pat.assemble(x, tensors(m) / 1e-7, np.full(m.n_elements, 0.5))
     fixed = np.zeros(m.n_nodes, dtype=bool)
     fixed[m.region_nodes("right")] = True
@@ -81,6 +81,9 @@ def test_amg_cg_matches_direct(strength):
     x2 = amg.solve(pat.matrix(data * 1.01), rhs, x0=x_amg)
     np.testing.assert_allclose(x2, x_dir / 1.01, rtol=0, atol=1e-8 * abs(x_dir).max())
     assert amg.stats["rebuilds"] == 1 and not amg.stats["rebuilt"]
+    # the shared CSR pattern survives pyamg (evolution strength compacts its input in place)
+    np.testing.assert_array_equal(pat.indices, indices)
+    np.testing.assert_array_equal(pat.indptr, indptr)
 
 
 def test_laws_and_tensor_rotation():

@@ -178,6 +178,10 @@ class DarcyPattern:
         self.indptr = np.searchsorted(self.rows, np.arange(self.n + 1)).astype(np.int32)
         self.nnz = len(uk)
         self.diag = np.flatnonzero(self.rows == self.indices)
+        # every matrix of this pattern shares these arrays: read-only, so that a library
+        # compacting a matrix in place (eliminate_zeros, sort_indices) fails loudly
+        for a in (self.indptr, self.indices, self.rows, self.diag):
+            a.flags.writeable = False
         if len(self.diag) != self.n:
             raise RunError("the flow mesh has nodes that belong to no element")
         self.m = m

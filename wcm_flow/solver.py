@@ -133,7 +133,8 @@ class AMGSolver:
                     else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 2.0}))
         smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": p["prolongator_degree"]})
         t0 = time.perf_counter()
-        self.ml = pyamg.smoothed_aggregation_solver(A, B=np.ones((A.shape[0], 1)),
+        # pyamg may compact its input in place (evolution strength): give it a copy
+        self.ml = pyamg.smoothed_aggregation_solver(A.copy(), B=np.ones((A.shape[0], 1)),
                                                     strength=strength, max_coarse=500,
                                                     coarse_solver="splu",
                                                     presmoother=PRE, postsmoother=POST,

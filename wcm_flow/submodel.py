@@ -177,14 +177,16 @@ class FlowSubmodel(Submodel):
         self.rho_g = None
         if registry.has("gravity"):
             self.rho_g = p["resin_density"] * np.asarray(registry.read("gravity"), dtype=float)
-        self._rigid = not registry.has("coordinates")
+        # rigid preform: nothing publishes a geometry, so one assembly serves the whole run
+        self._rigid = not any(registry.has(f) for f in
+                              ("coordinates", "fiber_volume_content", "material_frame"))
         self._cache = None
         self._last = None      # (system key, pressure) of the last solve on a rigid preform
         self._p_prev, self._dt_prev = None, None   # for the extrapolated CG start
         self.stats = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
                       "amg_rebuilds": 0, "residual": 0.0}
         self._reset_timings()
-        geo = self._assemble()
+        geo = self._geo = self._assemble()
         n = mesh.n_nodes
         self.t = 0.0
         self.pore_old = geo["asm"].pore_volume.copy()
@@ -351,8 +353,9 @@ class FlowSubmodel(Submodel):
             self.injected += float((pore1 - self.resin)[self.pin].sum())
             self.injected += float(q_in.sum()) * h
             self.resin[self.pin] = pore1[self.pin]
-            # a vent passes on what its control volume cannot hold
-            over = self.vent & (self.resin > pore1)
+            # a vent passes on what its control volume cannot hold; once filled it is an
+            # outlet reservoir at p = 0, and resin drawn back in counts as negative venting
+            over = self.vent & (self.filled | (self.resin > pore1))
             self.vented += float((self.resin - pore1)[over].sum())
             self.resin[over] = pore1[over]
             if np.any(self.resin < -tol * pore1):
@@ -382,13 +385,14 @@ class FlowSubmodel(Submodel):
         for k in ("substeps", "solves", "cg_iterations"):
             self.totals[k] += st[k]
         self.totals["coupling_steps"] += 1
+        self._geo = geo
         self._publish(geo)
         spent = sum(v for k, v in self.timings.items() if k not in ("geometry", "assembly"))
         self.timings["update"] = time.perf_counter() - tu - spent
 
     # -- output -------------------------------------------------------------------------
     def _publish(self, geo=None):
-        geo = geo or self._assemble()
+        geo = self._geo if geo is None else geo
         r, sec = self.registry, self.section
         self.grad, self.q = self.pattern.gradients(geo["x"], self.p, geo["kmu"], self.rho_g)
         if self.rho_g is not None:   # no gravity-driven flux where there is no resin
@@ -455,7 +459,7 @@ class FlowSubmodel(Submodel):
     # -- sub-iterations and restart -----------------------------------------------------
     def snapshot(self):
         return {"t": self.t, "resin": self.resin.copy(), "p": self.p.copy(),
-                "filled": self.filled.copy(),
+                "filled": self.filled.copy(), "geo": self._geo,
                 "pore_old": self.pore_old.copy(), "vented": self.vented,
                 "injected": self.injected, "totals": dict(self.totals)}
 
@@ -463,6 +467,7 @@ class FlowSubmodel(Submodel):
         self.t = state["t"]
         self.resin = state["resin"].copy()
         self.filled = state["filled"].copy()
+        self._geo = state["geo"]      # assembled data are never modified in place
         self.p = state["p"].copy()
         self.pore_old = state["pore_old"].copy()
         self.vented = state["vented"]
