@@ -11,8 +11,10 @@ Measures, in one run:
    contact with two tools + nodal update + energies) grow from 4k to 256k elements.
 
 Run: ``python benchmarks/explicit_kernel.py [--sizes 4000 32000 256000] [--steps 50]``.
-Numbers are wall times on this machine (numba threads as printed); the first call of
-each kernel (compilation, or loading from numba's cache) is excluded.
+Single-threaded numbers are process CPU times (robust on a shared machine), parallel
+ones wall times (numba threads as printed); the first call of each kernel (compilation,
+or loading from numba's cache) is excluded. On a busy machine a parallel launch can
+cost milliseconds, and the parallel columns show it.
 """
 
 from __future__ import annotations
@@ -62,16 +64,20 @@ def best_of(fn, repeat, cpu=False):
 
 
 def element_kernel_runner(f, parallel):
+    """The element kernel on the current positions, on all threads or on one."""
     el = f.el
     (cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row, comp_kind,
      comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, ehg, kdir, jac, work,
      node_ptr, node_ent) = el
-    kern = ex._elements_parallel if parallel else ex._elements_serial
+    kern = ex._elements_parallel
+    threads = numba.get_num_threads()
 
     def run():
+        numba.set_num_threads(threads if parallel else 1)
         kern(f.x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
              comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig,
              f.omega2, ehg, kdir, jac, work, node_ptr, node_ent, f.fint)
+        numba.set_num_threads(threads)
     return run
 
 
@@ -84,7 +90,8 @@ def main():
     print(f"numba {numba.__version__}, threads {numba.get_num_threads()}, "
           f"numpy {np.__version__}")
     print(f"{'elements':>9} {'nodes':>8} {'numba 1-thr':>12} {'numba par':>10} "
-          f"{'numpy':>9} {'ratio':>7} {'step/elem':>10}   (ns per element-step)")
+          f"{'numpy':>9} {'np/1thr':>7} {'np/par':>7} {'step 1-thr':>10} {'step par':>10}"
+          "   (ns per element-step; 1-thread: CPU time, parallel: wall time)")
     rows = []
     for target in args.sizes:
         t0 = time.perf_counter()
@@ -116,27 +123,35 @@ def main():
         # whole explicit steps: elements + gather + contact + nodal update + energies
         f.x[...] = f.X
         f._forces(0.0)
-        steps0 = f.st[ex.S_STEPS]
-        f.advance(0.0, 1e-6)                       # warm (compile / cache load)
-        t_adv0 = time.perf_counter()
-        t_sim = 1e-6
         f.params["time_step"] = 1e-6
-        f.advance(t_sim, args.steps * 1e-6)
-        t_adv = time.perf_counter() - t_adv0
-        nsteps = f.st[ex.S_STEPS] - steps0 - 1
+        t_steps = {}
+        t_sim = 0.0
+        for parallel in (False, True):
+            f.params["parallel"] = parallel
+            f.advance(t_sim, 1e-6)                    # warm (compile / cache load)
+            t_sim += 1e-6
+            clock = time.perf_counter if parallel else time.process_time
+            t_adv0 = clock()
+            f.advance(t_sim, args.steps * 1e-6)
+            t_steps[parallel] = (clock() - t_adv0) / args.steps
+            t_sim += args.steps * 1e-6
         f.params["time_step"] = None
+        f.params["parallel"] = True
+        nsteps = args.steps
         per = 1e9 / m
         row = (m, sim.mesh.n_nodes, t_ser * per, t_par * per, t_np * per, t_np / t_ser,
-               t_adv / args.steps * per, setup)
+               t_steps[False] * per, setup, t_steps[True] * per, t_np / t_par)
         rows.append(row)
         print(f"{row[0]:>9} {row[1]:>8} {row[2]:>12.1f} {row[3]:>10.1f} {row[4]:>9.1f} "
-              f"{row[5]:>7.1f} {row[6]:>10.1f}   (setup {setup:.1f} s, {int(nsteps)} steps)")
+              f"{row[5]:>7.1f} {row[9]:>7.1f} {row[6]:>10.1f} {row[8]:>10.1f}   "
+              f"(setup {setup:.1f} s, {int(nsteps)} steps)")
     if len(rows) > 1:
         m0, ml = rows[0][0], rows[-1][0]
         print(f"growth {m0} -> {ml} elements ({ml / m0:.0f}x): element kernel 1-thread "
               f"{rows[-1][2] * ml / (rows[0][2] * m0):.1f}x, parallel "
-              f"{rows[-1][3] * ml / (rows[0][3] * m0):.1f}x, whole step "
-              f"{rows[-1][6] * ml / (rows[0][6] * m0):.1f}x")
+              f"{rows[-1][3] * ml / (rows[0][3] * m0):.1f}x, whole step 1-thread "
+              f"{rows[-1][6] * ml / (rows[0][6] * m0):.1f}x, parallel "
+              f"{rows[-1][8] * ml / (rows[0][8] * m0):.1f}x")
 
 
 if __name__ == "__main__":

@@ -195,34 +195,9 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
         fcon[i, 2] += pr_fc[j, 2]
 
 
-#: below this many elements the kernels run serially: a parallel launch costs more
-#: than a small mesh's whole step
+#: below this many elements the element kernel runs on one thread (set by the caller):
+#: a parallel launch costs more than a small mesh's whole step
 PARALLEL_MIN_ELEMENTS = 4000
-
-
-@njit(cache=True, error_model="numpy")
-def _elements_serial(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
-                     mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
-                     fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):
-    nbad = 0
-    ehg_sum = 0.0
-    for e in range(cells.shape[0]):
-        element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
-                      mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
-                      rho, fe, sig, omega2, ehg, kdir, jac, work)
-        ehg_sum += ehg[e]
-        if not jac[e] > 0.0:
-            nbad += 1
-    flat = fe.reshape(-1, 3)
-    for n in range(fint.shape[0]):
-        s0 = s1 = s2 = 0.0
-        for j in range(node_ptr[n], node_ptr[n + 1]):
-            i = node_ent[j]
-            s0 += flat[i, 0]
-            s1 += flat[i, 1]
-            s2 += flat[i, 2]
-        fint[n, 0], fint[n, 1], fint[n, 2] = s0, s1, s2
-    return nbad, ehg_sum
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
@@ -252,7 +227,7 @@ def _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0,
 
 
 @njit(cache=True)
-def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools, hist,
+def compute_forces(t, dt_step, update_friction, parallel, x, vhalf, m_node, el, ct, tools, hist,
                    fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel):
     """Element and contact forces at positions x and time t (tools moved to t)."""
     (cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row, comp_kind,
@@ -263,16 +238,15 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
      tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
     h_ptr, h_t, h_v = hist
-    if cells.shape[0] >= PARALLEL_MIN_ELEMENTS:
-        nbad, ehg_sum = _elements_parallel(
-            x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
-            comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, omega2,
-            ehg, kdir, jac, work, node_ptr, node_ent, fint)
-    else:
-        nbad, ehg_sum = _elements_serial(
-            x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
-            comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, omega2,
-            ehg, kdir, jac, work, node_ptr, node_ent, fint)
+    # always the parfor-compiled kernel: even on one thread it runs about 2x faster than
+    # the same loop compiled serially (measured 190 vs 400 ns per element; the parfor's
+    # outlined loop body gets its array arguments marked noalias). The caller sets the
+    # thread count (numba.set_num_threads is not cacheable inside compiled code):
+    # see wcm_forming.submodel.FormingSubmodel._threads.
+    nbad, ehg_sum = _elements_parallel(
+        x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
+        comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, omega2,
+        ehg, kdir, jac, work, node_ptr, node_ent, fint)
     for T in range(tool_p0.shape[0]):
         tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
                    h_ptr, h_t, h_v, tool_pos, tool_vel)
@@ -309,46 +283,38 @@ def critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_k0, pr_k1, tool_m
     return wm + wc
 
 
-#: below this many nodes the nodal passes run serially
-PARALLEL_MIN_NODES = 5000
+@njit(cache=True)
+def _predict(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew):
+    """a = f/m with f = f_ext + f_contact − f_int − α m v; v^{n+½} = v^{n−½} + Δt a."""
+    for n in range(m_node.shape[0]):
+        m = m_node[n]
+        for i in range(3):
+            f = fext[n, i] + fbc[n, i] + fcon[n, i] - fint[n, i] - alpha * m * vhalf[n, i]
+            ftot[n, i] = f
+            vnew[n, i] = vhalf[n, i] + dt_avg * f / m
 
 
-def _make_nodal(parallel):
-    loop = prange if parallel else range
+@njit(cache=True)
+def _update(first, dt, alpha, m_node, vhalf, vnew, x, fext, fbc, fint):
+    """Powers at t (v^n = ½(v^{n−½} + v^{n+½})), then v ← v^{n+½}, x ← x + Δt v.
 
-    def predict(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew):
-        """a = f/m with f = f_ext + f_contact − f_int − α m v; v^{n+½} = v^{n−½} + Δt a."""
-        for n in loop(m_node.shape[0]):
-            m = m_node[n]
-            for i in range(3):
-                f = (fext[n, i] + fbc[n, i] + fcon[n, i] - fint[n, i]
-                     - alpha * m * vhalf[n, i])
-                ftot[n, i] = f
-                vnew[n, i] = vhalf[n, i] + dt_avg * f / m
-
-    def update(first, dt, alpha, m_node, vhalf, vnew, x, fext, fbc, fint):
-        """Powers at t (v^n = ½(v^{n−½} + v^{n+½})), then v ← v^{n+½}, x ← x + Δt v."""
-        ke = p_int = p_ext = p_damp = 0.0
-        for n in loop(m_node.shape[0]):
-            m = m_node[n]
-            for i in range(3):
-                vo = vhalf[n, i]
-                vw = vnew[n, i]
-                vn = vo if first else 0.5 * (vo + vw)
-                ke += 0.5 * m * vn * vn
-                p_int += fint[n, i] * vn
-                p_ext += (fext[n, i] + fbc[n, i]) * vn
-                p_damp += alpha * m * vo * vn
-                vhalf[n, i] = vw
-                x[n, i] += dt * vw
-        return ke, p_int, p_ext, p_damp
-
-    kw = {"cache": True, "parallel": True} if parallel else {"cache": True}
-    return njit(**kw)(predict), njit(**kw)(update)
-
-
-_predict_serial, _update_serial = _make_nodal(False)
-_predict_parallel, _update_parallel = _make_nodal(True)
+    Serial on purpose: this pass is memory-bound, and a parallel launch on a busy
+    2-core machine costs milliseconds (measured 2.5 ms for a trivial prange).
+    """
+    ke = p_int = p_ext = p_damp = 0.0
+    for n in range(m_node.shape[0]):
+        m = m_node[n]
+        for i in range(3):
+            vo = vhalf[n, i]
+            vw = vnew[n, i]
+            vn = vo if first else 0.5 * (vo + vw)
+            ke += 0.5 * m * vn * vn
+            p_int += fint[n, i] * vn
+            p_ext += (fext[n, i] + fbc[n, i]) * vn
+            p_damp += alpha * m * vo * vn
+            vhalf[n, i] = vw
+            x[n, i] += dt * vw
+    return ke, p_int, p_ext, p_damp
 
 
 @njit(cache=True)
@@ -357,10 +323,11 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
     """Advance from t to t_end; returns (status, t). See the module docstring.
 
     ``ctrl`` = (safety factor, fixed step or 0, mass damping α, energy tolerance, time
-    tolerance). ``st`` is the float state (energies, last steps); ``out_int[0]`` gets the
-    offending element or node on failure.
+    tolerance, parallel element kernel 1/0). ``st`` is the float state (energies, last
+    steps); ``out_int[0]`` gets the offending element or node on failure.
     """
     safety, fixed_dt, alpha, etol, ttol = ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4]
+    parallel = ctrl[5] > 0.5
     (bc_node, bc_comp, bc_hist, bc_hkind, bcf_node, bcf_hist, bcf_share) = bc
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
      pr_k1, ct_t) = ct
@@ -395,10 +362,7 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
             for i in range(3):
                 fbc[bcf_node[j], i] += bcf_share[j] * fv[i]
         p_con = 0.0
-        if nn >= PARALLEL_MIN_NODES:
-            _predict_parallel(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew)
-        else:
-            _predict_serial(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew)
+        _predict(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew)
         # prescribed components: velocity from the prescribed position at t + dt
         p_reac = 0.0
         for j in range(bc_node.shape[0]):
@@ -436,12 +400,8 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
                 for i in range(3):
                     p_tool += tool_force[T, i] * tool_vel[T, i]
         # powers at t with v^n = ½(v^{n−½} + v^{n+½}), then v ← v^{n+½}, x ← x + Δt v
-        if nn >= PARALLEL_MIN_NODES:
-            ke_n, p_int, p_ext, pd = _update_parallel(first, dt, alpha, m_node, vhalf, vnew, x,
-                                                      fext, fbc, fint)
-        else:
-            ke_n, p_int, p_ext, pd = _update_serial(first, dt, alpha, m_node, vhalf, vnew, x,
-                                                    fext, fbc, fint)
+        ke_n, p_int, p_ext, pd = _update(first, dt, alpha, m_node, vhalf, vnew, x, fext, fbc,
+                                         fint)
         ke += ke_n
         p_damp += pd
         st[S_WINT] += p_int * dt_avg
@@ -461,8 +421,9 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
         st[S_DT_MIN] = min(st[S_DT_MIN], dt)
         st[S_DT_MAX] = max(st[S_DT_MAX], dt)
         st[S_STEPS] += 1
-        nbad, ehg_sum = compute_forces(t, dt, True, x, vhalf, m_node, el, ct, tools, hist, fint,
-                                       fcon, omega2, omega2_pairs, tool_pos, tool_vel)
+        nbad, ehg_sum = compute_forces(t, dt, True, parallel, x, vhalf, m_node, el, ct, tools,
+                                       hist, fint, fcon, omega2, omega2_pairs, tool_pos,
+                                       tool_vel)
         # failure checks: inverted elements, non-finite values, energy blow-up
         if nbad > 0:
             for e in range(jac.shape[0]):

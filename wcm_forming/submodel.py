@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
+
+import numba
 import numpy as np
 
 from wcm_core import Submodel, hexgeom, register_submodel
@@ -139,6 +142,9 @@ SCHEMA = Section({
     "energy_tolerance": Float(0.5, "Stop when the energy balance error exceeds this fraction "
                               "of the largest energy (the signature of instability).", "1",
                               gt=0),
+    "parallel": Bool(True, "Run the element kernel on numba's threads for meshes of 4000 "
+                     "elements or more (NUMBA_NUM_THREADS sets their number); false on a "
+                     "busy machine, where a parallel launch can cost milliseconds."),
     "max_steps_per_coupling_step": Int(20_000_000, "Explicit steps allowed per coupling "
                                        "step.", ge=1),
 }, "Forming: explicit solid mechanics of the fabric stack.", check=_forming_check)
@@ -538,10 +544,30 @@ class FormingSubmodel(Submodel):
             raise RunError(f"forming: element {e} is inverted (J = {self.jac[e]:.3g}) at t = "
                            f"{self.t:g} s", {"element": e, "t": self.t})
 
+    @contextlib.contextmanager
+    def _threads(self):
+        """numba threads for the element kernel: all of them for large meshes with
+        ``parallel = true``, one otherwise (a launch costs more than a small step)."""
+        threads = numba.get_num_threads()
+        one = (not self.params["parallel"]
+               or self.mesh.n_elements < ex.PARALLEL_MIN_ELEMENTS)
+        if one:
+            numba.set_num_threads(1)
+        try:
+            yield
+        finally:
+            if one:
+                numba.set_num_threads(threads)
+
     def _forces(self, t):
-        ex.compute_forces(t, 0.0, False, self.x, self.vhalf, self.m_node, self.el, self.ct,
-                          self.tools_arr, self.hist, self.fint, self.fcon, self.omega2,
-                          self.omega2_pairs, self.tool_pos, self.tool_vel)
+        with self._threads():
+            self._compute_forces(t)
+
+    def _compute_forces(self, t):
+        ex.compute_forces(t, 0.0, False, self.params["parallel"], self.x, self.vhalf,
+                          self.m_node, self.el, self.ct, self.tools_arr, self.hist, self.fint,
+                          self.fcon, self.omega2, self.omega2_pairs, self.tool_pos,
+                          self.tool_vel)
 
     # -- mass scaling -----------------------------------------------------------------
     def _dt_elements(self):
@@ -636,14 +662,16 @@ class FormingSubmodel(Submodel):
         self.fext = self._external()
         p = self.params
         ctrl = np.array([p["safety_factor"], p["time_step"] or 0.0, p["damping"],
-                         p["energy_tolerance"], 1e-12 * max(dt, 1e-300)])
+                         p["energy_tolerance"], 1e-12 * max(dt, 1e-300),
+                         1.0 if p["parallel"] else 0.0])
         out_int = np.zeros(1, dtype=np.int64)
         steps0 = self.st[ex.S_STEPS]
-        status, t_new = ex.run_explicit(
-            t, t + dt, p["max_steps_per_coupling_step"], ctrl, self.X, self.x, self.vhalf,
-            self.m_node, self.fext, self.el, self.ct, self.tools_arr, self.hist, self.bc,
-            self.fint, self.fcon, self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel,
-            self.st, out_int)
+        with self._threads():
+            status, t_new = ex.run_explicit(
+                t, t + dt, p["max_steps_per_coupling_step"], ctrl, self.X, self.x, self.vhalf,
+                self.m_node, self.fext, self.el, self.ct, self.tools_arr, self.hist, self.bc,
+                self.fint, self.fcon, self.omega2, self.omega2_pairs, self.tool_pos,
+                self.tool_vel, self.st, out_int)
         nsteps = int(self.st[ex.S_STEPS] - steps0)
         diag = {"t": t_new, "explicit_steps": nsteps, "dt": self.st[ex.S_DT],
                 "dt_stable": self.st[ex.S_DT_CRIT], "safety_factor": p["safety_factor"]}
