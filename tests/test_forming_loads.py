@@ -101,3 +101,21 @@ def test_snapshot_restore_repeats_the_same_step():
     f.advance(sim.t, 0.05)
     assert np.array_equal(f.x, x1)
     assert f.diagnostics() == d1
+
+
+def test_restart_from_a_checkpoint_gives_the_same_result(tmp_path):
+    scene = compaction_scene({"law": "kit-exponential"}, travel=0.3, end=0.2, step=0.05)
+    scene["tools"][1]["friction"] = {"law": "coulomb", "coefficient": 0.2, "tau_max": 1e-3}
+    a = Simulation(copy.deepcopy(scene))
+    while not a.done:
+        a.step()
+    b = Simulation(copy.deepcopy(scene))
+    b.step()
+    b.step()
+    path = str(tmp_path / "checkpoint.pkl")
+    b.checkpoint(path)
+    c = Simulation(copy.deepcopy(scene), restart=path)
+    while not c.done:
+        c.step()
+    assert np.array_equal(forming(a).x, forming(c).x)
+    assert forming(a).diagnostics() == forming(c).diagnostics()
