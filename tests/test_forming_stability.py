@@ -88,7 +88,7 @@ def test_stable_step_follows_compaction_stiffening():
     scene = compaction_scene(spec, membrane={"law": "orthotropic-elastic", "E1": 1e-3,
                                              "E2": 1e-3, "E3": 1e-6, "G12": 1e-3,
                                              "G13": 1e-3, "G23": 1e-3},
-                             target_dt=None, damping=200.0, end=0.02, step=0.002)
+                             target_dt=None, damping=100.0, end=2.0, step=0.05)
     scene["forming"].pop("mass_scaling")
     scene["materials"]["ply"]["density"] = 1.8e-6
     rows = []
@@ -105,8 +105,11 @@ def test_stable_step_follows_compaction_stiffening():
         k3 = law.tangent(phi) * phi / lam3 + 1e-6 * lam3**2
         dt_ref = 2.0 / np.sqrt(8 * (1 / (2 * 0.4**2)) * k3 / 1.8e-6)
         dt_el = 2.0 / np.sqrt(f.omega2)
+        m = sim.mesh
+        h = f.x[m.node_sets["top"], 2].mean() - f.x[m.node_sets["bottom"], 2].mean()
+        p_law = float(law.pressure(0.42 * 2.4 / h))
         rows.append((float(phi.mean()), float(dt_el.min()), float(dt_ref.min()),
-                     f.diagnostics()["dt"]))
+                     f.diagnostics()["punch.force_normal"] / 100.0 / p_law - 1.0))
 
     sim, res = run_steps(scene, record)
     phis = np.array([r[0] for r in rows])
@@ -115,5 +118,7 @@ def test_stable_step_follows_compaction_stiffening():
     assert phis[-1] > 0.59
     np.testing.assert_allclose(dt_el, dt_ref, rtol=1e-3)
     assert dt_el[-1] < 0.3 * dt_el[0]         # the exponential law stiffens > 10×
+    # and the stiff end is still resolved: tool pressure = law within 0.5 %
+    assert max(abs(r[3]) for r in rows) < 5e-3
     s = res.summary["submodels"]["forming"]
     assert abs(s["energy_balance_error"]) < 0.01 * s["energies"]["external_work"]
