@@ -84,7 +84,7 @@ def element_kernel_runner(f, parallel):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[4000, 32000, 256000])
-    ap.add_argument("--steps", type=int, default=50, help="explicit steps per timing")
+    ap.add_argument("--steps", type=int, default=100, help="explicit steps per timing")
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     print(f"numba {numba.__version__}, threads {numba.get_num_threads()}, "
@@ -125,26 +125,36 @@ def main():
         f._forces(0.0)
         f.params["time_step"] = 1e-6
         t_steps = {}
+        overhead = {}
         t_sim = 0.0
         for parallel in (False, True):
             f.params["parallel"] = parallel
             f.advance(t_sim, 1e-6)                    # warm (compile / cache load)
             t_sim += 1e-6
             clock = time.perf_counter if parallel else time.process_time
-            t_adv0 = clock()
+            # one coupling step of 1 explicit step, then one of `steps`: the difference is
+            # the explicit steps alone, the rest the per-coupling-step work (fields,
+            # mass scaling, volumes)
+            c0 = clock()
+            f.advance(t_sim, 1e-6)
+            one = clock() - c0
+            t_sim += 1e-6
+            c0 = clock()
             f.advance(t_sim, args.steps * 1e-6)
-            t_steps[parallel] = (clock() - t_adv0) / args.steps
+            many = clock() - c0
             t_sim += args.steps * 1e-6
+            t_steps[parallel] = (many - one) / (args.steps - 1)
+            overhead[parallel] = one - t_steps[parallel]
         f.params["time_step"] = None
         f.params["parallel"] = True
-        nsteps = args.steps
         per = 1e9 / m
         row = (m, sim.mesh.n_nodes, t_ser * per, t_par * per, t_np * per, t_np / t_ser,
                t_steps[False] * per, setup, t_steps[True] * per, t_np / t_par)
         rows.append(row)
         print(f"{row[0]:>9} {row[1]:>8} {row[2]:>12.1f} {row[3]:>10.1f} {row[4]:>9.1f} "
               f"{row[5]:>7.1f} {row[9]:>7.1f} {row[6]:>10.1f} {row[8]:>10.1f}   "
-              f"(setup {setup:.1f} s, {int(nsteps)} steps)")
+              f"(setup {setup:.1f} s; per coupling step +{overhead[False] * 1e3:.0f} ms "
+              f"fields/volumes/mass scaling)")
     if len(rows) > 1:
         m0, ml = rows[0][0], rows[-1][0]
         print(f"growth {m0} -> {ml} elements ({ml / m0:.0f}x): element kernel 1-thread "

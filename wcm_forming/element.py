@@ -450,3 +450,38 @@ def element_forces_numpy(x, cells, bbar, vol, gamma, frames, phi0, udncf, kit, k
     q = np.einsum("mka,mai,mdi->mkd", gamma, xe, d)          # (m, 4 modes, 3 dirs)
     fe = fe + np.einsum("mka,mkd,mdi->mai", gamma, kh[:, None, :] * q, d)
     return fe, sigma
+
+
+#: shape functions and their ξ-derivatives at the 2×2×2 Gauss points (weights 1)
+GAUSS_N = np.ascontiguousarray(hexgeom.shape_functions(hexgeom.GAUSS2))
+GAUSS_DN = np.ascontiguousarray(hexgeom.shape_gradients(hexgeom.GAUSS2))
+
+
+@njit(cache=True)
+def gauss_volumes(x, cells, gn, gdn, vol_e, vol_n):
+    """Element volumes and nodal volumes ∫ N_a dv on positions x (2×2×2 Gauss, exact for
+    trilinear hexahedra): what the flow's control volumes see."""
+    vol_n[:] = 0.0
+    for e in range(cells.shape[0]):
+        ve = 0.0
+        for q in range(8):
+            j00 = j01 = j02 = j10 = j11 = j12 = j20 = j21 = j22 = 0.0
+            for a in range(8):
+                n = cells[e, a]
+                x0, x1, x2 = x[n, 0], x[n, 1], x[n, 2]
+                d0, d1, d2 = gdn[q, a, 0], gdn[q, a, 1], gdn[q, a, 2]
+                j00 += x0 * d0
+                j01 += x0 * d1
+                j02 += x0 * d2
+                j10 += x1 * d0
+                j11 += x1 * d1
+                j12 += x1 * d2
+                j20 += x2 * d0
+                j21 += x2 * d1
+                j22 += x2 * d2
+            det = (j00 * (j11 * j22 - j12 * j21) + j01 * (j12 * j20 - j10 * j22)
+                   + j02 * (j10 * j21 - j11 * j20))
+            ve += det
+            for a in range(8):
+                vol_n[cells[e, a]] += gn[q, a] * det
+        vol_e[e] = ve

@@ -30,7 +30,7 @@ from wcm_core.schema import (
 from . import explicit as ex
 from .compaction import KitExponential, make_compaction_law
 from .contact import HistoryTable, face_normal, make_friction, nodal_areas
-from .element import element_geometry, node_element_map
+from .element import GAUSS_DN, GAUSS_N, element_geometry, gauss_volumes, node_element_map
 from .materials import N_PARAMS as N_MEM
 from .materials import make_membrane_law
 
@@ -438,12 +438,13 @@ class FormingSubmodel(Submodel):
         reg.declare("contact_shear", "node", (3,), "MPa", s, "Tool tangential traction")
 
     def _masses(self):
-        m = np.zeros(self.mesh.n_nodes)
-        np.add.at(m, self.mesh.cells.ravel(), np.repeat(self.rho * self.vol0 / 8.0, 8))
-        mp = np.zeros(self.mesh.n_nodes)
-        np.add.at(mp, self.mesh.cells.ravel(), np.repeat(self.rho_phys * self.vol0 / 8.0, 8))
-        self.m_node = m
-        self.m_phys = mp
+        self.m_node = self._lump(self.rho)
+        self.m_phys = self._lump(self.rho_phys)
+
+    def _lump(self, rho):
+        """Lumped nodal masses: an eighth of each element's mass per corner."""
+        return np.bincount(self.mesh.cells.ravel(), np.repeat(rho * self.vol0 / 8.0, 8),
+                           minlength=self.mesh.n_nodes)
 
     def _setup_tools(self, mesh, hist):
         nt = len(self.tools)
@@ -590,9 +591,7 @@ class FormingSubmodel(Submodel):
         for _ in range(5):
             if not len(pairs):
                 break
-            m_new = np.zeros(self.mesh.n_nodes)
-            np.add.at(m_new, self.mesh.cells.ravel(),
-                      np.repeat(self.rho * fac * self.vol0 / 8.0, 8))
+            m_new = self._lump(self.rho * fac)
             om2c = self.omega2_pairs * self.m_node[pairs] / m_new[pairs]
             ratio = om2c.max() / share
             if ratio <= 1.0 + 1e-12:
@@ -707,16 +706,12 @@ class FormingSubmodel(Submodel):
 
     # -- fields -----------------------------------------------------------------------
     def _nodal_volumes(self, x):
-        """∫ N_a dv on the current geometry (2×2×2 Gauss, exact for trilinear hexes)."""
-        cells = self.mesh.cells
-        xe = x[cells]
-        dn = hexgeom.shape_gradients(hexgeom.GAUSS2)
-        det = np.linalg.det(np.einsum("mai,qaj->mqij", xe, dn))
-        nq = hexgeom.shape_functions(hexgeom.GAUSS2)          # (q, 8)
-        ve = np.einsum("mq,qa->ma", det, nq)
-        out = np.zeros(self.mesh.n_nodes)
-        np.add.at(out, cells.ravel(), ve.ravel())
-        return out
+        """∫ N_a dv on positions x (2×2×2 Gauss, exact for trilinear hexes); also keeps
+        the element volumes in ``self.vol_e``."""
+        vol_n = np.empty(self.mesh.n_nodes)
+        self.vol_e = np.empty(self.mesh.n_elements)
+        gauss_volumes(x, self.mesh.cells, GAUSS_N, GAUSS_DN, self.vol_e, vol_n)
+        return vol_n
 
     def deformation_gradients(self):
         return np.einsum("mai,maj->mij", self.x[self.mesh.cells], self.bbar)
@@ -736,7 +731,7 @@ class FormingSubmodel(Submodel):
         nn = nvec / np.linalg.norm(nvec, axis=1)[:, None]
         frame = np.stack([an, np.cross(nn, an), nn], axis=1)
         cosg = np.einsum("mi,mi->m", a, b) / (la * lb)
-        vols = self.mesh.volumes(self.x)
+        vols = self.vol_e
         reg.publish("coordinates", self.x.copy(), s)
         reg.publish("displacement", self.x - self.X, s)
         reg.publish("velocity", self.vhalf.copy(), s)
@@ -777,6 +772,7 @@ class FormingSubmodel(Submodel):
             a[...] = b
         self.n_steps_total = state["n_steps_total"]
         self.added_mass = state["added_mass"]
+        self._nodal_volumes(self.x)
         self._publish()
 
     # -- reports ----------------------------------------------------------------------
@@ -805,7 +801,7 @@ class FormingSubmodel(Submodel):
         d["added_mass"] = self.added_mass
         # fiber volume over current volume: the mean φ the compaction law sees
         d["fiber_volume_content_mean"] = float(
-            (self.phi0 * self.vol0).sum() / self.mesh.volumes(self.x).sum())
+            (self.phi0 * self.vol0).sum() / self.vol_e.sum())
         for T, tool in enumerate(self.tools):
             f = self.tools_arr[12][T]
             nme = tool["name"]
