@@ -75,35 +75,42 @@ def vcycle(ml, b, lvl=0):
 def pcg(A, b, x0, ml, rtol, maxiter):
     """CG preconditioned by one V-cycle of ``ml``; stops at ‖r‖ ≤ rtol ‖b‖.
 
+    Convergence is checked on the true residual b - A x: when the recurrence says
+    converged but the true residual does not (rounding in ill-conditioned systems), CG
+    restarts from the current iterate with the true residual.
+
     Returns
     -------
     x : ndarray
     info : int
         0 when converged, else the number of iterations done.
     residuals : list of float
-        ‖r‖ of the start and of every iteration.
+        ‖r‖ of the start and of every iteration (recurrence; true after a restart).
     """
     A = A.tocsr()
     x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
-    r = b - A @ x
     nb = np.sqrt(dot(b, b))
+    r = b - A @ x
     res = [np.sqrt(dot(r, r))]
-    if res[0] <= rtol * nb:
-        return x, 0, res
-    z = vcycle(ml, r)
-    p = z.copy()
-    rz = dot(r, z)
-    for _ in range(maxiter):
-        q = A @ p
-        pq = dot(p, q)
-        if not pq > 0.0:        # breakdown: the preconditioned operator is not SPD
-            break
-        rr = _step(x, r, p, q, rz / pq)
-        res.append(np.sqrt(rr))
-        if res[-1] <= rtol * nb:
-            return x, 0, res
+    it = 0
+    while res[-1] > rtol * nb and it < maxiter:
         z = vcycle(ml, r)
-        rz_new = dot(r, z)
-        _direction(p, z, rz_new / rz)
-        rz = rz_new
-    return x, len(res) - 1, res
+        p = z.copy()
+        rz = dot(r, z)
+        while it < maxiter:
+            it += 1
+            q = A @ p
+            pq = dot(p, q)
+            if not pq > 0.0:        # breakdown: the preconditioned operator is not SPD
+                return x, it, res
+            rr = _step(x, r, p, q, rz / pq)
+            res.append(np.sqrt(rr))
+            if res[-1] <= rtol * nb:
+                break
+            z = vcycle(ml, r)
+            rz_new = dot(r, z)
+            _direction(p, z, rz_new / rz)
+            rz = rz_new
+        r = b - A @ x               # true residual: accept, or restart from here
+        res[-1] = np.sqrt(dot(r, r))
+    return x, (0 if res[-1] <= rtol * nb else it), res

@@ -180,7 +180,7 @@ class AMGSolver:
             self.stats["rebuilt"] = True
             x, info, res = self._cg(A, b, x0)
         self.stats["solve_time"] = time.perf_counter() - t0
-        n_it = len(res) - 1
+        n_it = len(res) - 1      # one entry per CG iteration after the start
         rel = float(np.linalg.norm(b - A @ x) / nb)
         self.stats.update(iterations=n_it, residual=rel)
         if info != 0 or not np.all(np.isfinite(x)) or rel > 10 * self.params["rtol"]:

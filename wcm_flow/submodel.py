@@ -182,7 +182,7 @@ class FlowSubmodel(Submodel):
                               ("coordinates", "fiber_volume_content", "material_frame"))
         self._cache = None
         self._last = None      # (system key, pressure) of the last solve on a rigid preform
-        self._p_prev, self._dt_prev = None, None   # for the extrapolated CG start
+        self._history = []      # (t, p) at the last step ends: the extrapolated CG start
         self.stats = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
                       "amg_rebuilds": 0, "residual": 0.0}
         self._reset_timings()
@@ -297,11 +297,18 @@ class FlowSubmodel(Submodel):
         return p
 
     def _guess(self, dt, tau):
-        """Initial CG guess: the pressure extrapolated linearly from the last two steps
-        (first sub-step of a step on a moving mesh), else the last pressure."""
-        if tau == 0.0 and self._p_prev is not None and not self._rigid:
-            return self.p + (self.p - self._p_prev) * (dt / self._dt_prev)
-        return self.p
+        """Initial CG guess: on a moving mesh, the pressure extrapolated (quadratically)
+        from the last step ends for the first sub-step of a step; else the last pressure."""
+        if tau > 0.0 or self._rigid or len(self._history) < 2:
+            return self.p
+        # Lagrange extrapolation through the last (up to three) step-end pressures
+        ts = [h[0] for h in self._history]
+        t1 = self.t + dt
+        guess = np.zeros_like(self.p)
+        for i, (ti, pi) in enumerate(self._history):
+            w = np.prod([(t1 - tj) / (ti - tj) for j, tj in enumerate(ts) if j != i])
+            guess += w * pi
+        return guess
 
     def _gravity_load(self, asm, filled):
         """Nodal gravity load of the wet elements (all eight nodes filled)."""
@@ -327,7 +334,6 @@ class FlowSubmodel(Submodel):
         p_in = self._inlet_pressure(t1)       # backward Euler: boundary data at t + Δt
         q_in = self._inlet_flow(geo, t1)
         tol = self.params["fill_tolerance"]
-        p_start = self.p.copy()
         tau = 0.0
         st = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
               "amg_rebuilds": 0, "residual": 0.0}
@@ -379,7 +385,7 @@ class FlowSubmodel(Submodel):
             if tau >= dt:
                 break
         self.pore_old = pore_new.copy()
-        self._p_prev, self._dt_prev = p_start, dt
+        self._history = [*self._history[-2:], (t1, self.p.copy())]
         self.t = t1
         self.stats = st
         for k in ("substeps", "solves", "cg_iterations"):
@@ -473,5 +479,5 @@ class FlowSubmodel(Submodel):
         self.vented = state["vented"]
         self.injected = state["injected"]
         self.totals = dict(state["totals"])
-        self._p_prev = None
+        self._history = []
         self._publish()
