@@ -173,6 +173,16 @@ class StrongCoupling(_Coupled):
         reg.declare("external_force", "node", (3,), "N", "coupling",
                     "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
         reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
+        if fs is not None:
+            reg.declare("fixed_stress_storage", "node", (), "mm^3/MPa", "coupling",
+                        "Fixed-stress storage S_a = factor V_a / K_dr of the flow balance")
+            reg.declare("fixed_stress_pressure", "node", (), "MPa", "coupling",
+                        "Pressure of the previous sub-iteration p^(k-1) (fixed stress)")
+            reg.publish("fixed_stress_storage", np.zeros(self.mesh.n_nodes), "coupling")
+            reg.publish("fixed_stress_pressure", np.zeros(self.mesh.n_nodes), "coupling")
+            if not reg.has("tangent_modulus"):
+                raise SceneError([("coupling.subiterations.fixed_stress", "the skeleton "
+                                   "submodel publishes no 'tangent_modulus' field")])
         self.log = CouplingLog(self.out_dir)
         self.step_index = 0
         self.stats = {"iterations": 0, "max_iterations": 0, "unconverged_steps": 0,
@@ -242,6 +252,20 @@ class StrongCoupling(_Coupled):
             self._fill_prev = f.copy()
         self.dt_next = max(dt * factor, step["min"])
 
+    def _publish_fixed_stress(self, p, factor):
+        """S_a = factor Σ_e V_e / (8 K_e), K_e the softest current tangent of element e (a
+        conservative drained modulus: a larger storage damps more), and p^(k−1) = p."""
+        reg = self.registry
+        x = np.asarray(reg.read("coordinates"))
+        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
+        if not np.all(k > 0):
+            raise RunError("fixed-stress coupling: a non-positive tangent modulus",
+                           {"scheme": "strong"})
+        v = self.mesh.volumes(x) / (8.0 * k)
+        S = factor * np.bincount(self.mesh.cells.ravel(), np.repeat(v, 8), self.mesh.n_nodes)
+        reg.publish("fixed_stress_storage", S, "coupling")
+        reg.publish("fixed_stress_pressure", np.array(p, copy=True), "coupling")
+
     def max_time_step(self, t):
         return self.dt_next if self.params["step"]["adaptive"] else None
 
@@ -261,6 +285,8 @@ class StrongCoupling(_Coupled):
                 self.solid.restore(states[0])
                 self.fluid.restore(states[1])
             reg.publish("external_force", self._force(p), "coupling")
+            if sub["fixed_stress"] is not None:
+                self._publish_fixed_stress(p, sub["fixed_stress"])
             try:
                 self.solid.advance(t, dt)
                 self.fluid.advance(t, dt)

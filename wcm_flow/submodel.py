@@ -178,6 +178,7 @@ class FlowSubmodel(Submodel):
         if registry.has("gravity"):
             self.rho_g = p["resin_density"] * np.asarray(registry.read("gravity"), dtype=float)
         # rigid preform: nothing publishes a geometry, so one assembly serves the whole run
+        self._fs = None        # fixed-stress term, set per coupling step (see _fixed_stress)
         self._rigid = not any(registry.has(f) for f in
                               ("coordinates", "fiber_volume_content", "material_frame"))
         self._cache = None
@@ -280,7 +281,12 @@ class FlowSubmodel(Submodel):
                 np.array_equal(u, v) for u, v in zip(key, self._last[0])):
             return self._last[1].copy()      # same system as the last solve
         tb = time.perf_counter()
-        data, rhs = _solver.apply_dirichlet(self.pattern, asm.data, b, fixed, p_in)
+        data = asm.data
+        if self._fs is not None:   # fixed-stress term of a split coupling
+            data = data.copy()
+            data[self.pattern.diag] += self._fs[0]
+            b = b + self._fs[0] * self._fs[1]
+        data, rhs = _solver.apply_dirichlet(self.pattern, data, b, fixed, p_in)
         x0 = np.where(fixed, p_in, self._guess(dt, tau))
         self.timings["boundary"] += time.perf_counter() - tb
         p = self.solver.solve(self.pattern.matrix(data), rhs, x0, free=free)
@@ -295,6 +301,19 @@ class FlowSubmodel(Submodel):
         st["residual"] = max(st["residual"], ss["residual"])
         self._last = ((fixed.copy(), p_in.copy(), np.array(b, copy=True)), p.copy())
         return p
+
+    def _fixed_stress(self, dt):
+        """``(S/Δt, p^(k−1))`` of the fixed-stress term (S_a/Δt)(p_a − p_a^(k−1)) that a
+        split coupling adds to the nodal balance (DESIGN §3.3), when it publishes
+        ``fixed_stress_storage`` S (mm³/MPa) and ``fixed_stress_pressure`` p^(k−1);
+        the term vanishes when the sub-iterations converge. None otherwise."""
+        r = self.registry
+        if not (r.has("fixed_stress_storage") and r.has("fixed_stress_pressure")):
+            return None
+        S, pk = r.get("fixed_stress_storage"), r.get("fixed_stress_pressure")
+        if S is None or pk is None or not np.any(S):
+            return None
+        return np.asarray(S) / dt, np.asarray(pk)
 
     def _guess(self, dt, tau):
         """Initial CG guess: on a moving mesh, the pressure extrapolated (quadratically)
@@ -325,6 +344,7 @@ class FlowSubmodel(Submodel):
         tu = time.perf_counter()
         asm = geo["asm"]
         A = self.pattern.matrix(asm.data)
+        self._fs = self._fixed_stress(dt)
         pore_new = asm.pore_volume
         if self.params["source"] == "volume_rate":
             s = np.asarray(self.registry.read("volume_rate"), dtype=float)

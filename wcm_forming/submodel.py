@@ -434,6 +434,9 @@ class FormingSubmodel(Submodel):
         reg.declare("strain_thickness", "element", (), "1", s,
                     "Log thickness strain ln λ3, λ3 = 1/|F⁻ᵀ n0|")
         reg.declare("stress", "element", (3, 3), "MPa", s, "Cauchy (effective) stress")
+        reg.declare("tangent_modulus", "element", (3,), "MPa", s,
+                    "Current tangent stiffness along the material axes a, b, n (the "
+                    "drained stiffness a fixed-stress coupling needs)")
         reg.declare("contact_pressure", "node", (), "MPa", s, "Tool contact pressure")
         reg.declare("contact_shear", "node", (3,), "MPa", s, "Tool tangential traction")
 
@@ -743,6 +746,7 @@ class FormingSubmodel(Submodel):
         reg.publish("strain_shear", np.pi / 2 - np.arccos(np.clip(cosg, -1, 1)), s)
         reg.publish("strain_thickness", np.log(lam3), s)
         reg.publish("stress", self.sig.copy(), s)
+        reg.publish("tangent_modulus", self.kdir.copy(), s)
         pr_node, pr_area = self.ct[0], self.ct[2]
         pres = np.zeros(self.mesh.n_nodes)
         shear = np.zeros((self.mesh.n_nodes, 3))

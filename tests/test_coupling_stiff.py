@@ -1,0 +1,59 @@
+"""Stiff coupling: Terzaghi column with the permeability lowered by 10⁴ (k = 1e-10 mm²).
+
+Over 0.25 s the column is undrained (c_v t = 2.5e-4 mm² ≪ H²): the load p0 is carried
+by the resin, p ≈ p0 and the settlement ≈ 0. Plain staggering is unstable here (the
+fixed-point map's gain on the long modes is ~1e6: the first iterate gives 1.5e3 MPa for
+a 2e-3 MPa load). Fixed-stress stabilisation makes the accelerators converge.
+"""
+
+import numpy as np
+import pytest
+
+from wcm_core import RunError, Simulation
+from wcm_coupling.cases import column_nodes, run_terzaghi, terzaghi_scene
+
+P0 = 0.002
+
+
+def stiff(relaxation, omega=None, fixed_stress=None, max_it=100):
+    return terzaghi_scene(relaxation, omega=omega, fixed_stress=fixed_stress, k=1e-10,
+                          end=0.25, max_it=max_it)
+
+
+def test_constant_relaxation_diverges_on_the_stiff_case():
+    with pytest.raises(RunError, match=r"strong coupling \(constant\) diverged at coupling "
+                                       r"step 1") as err:
+        Simulation(stiff("constant", omega=1.0)).run()
+    assert np.isinf(err.value.diagnostic["residuals_abs"][-1]) or \
+        err.value.diagnostic["residuals_abs"][-1] > 10 * P0
+
+
+@pytest.mark.parametrize("relaxation,omega", [("iqn-ils", None), ("aitken", 1.0)])
+def test_accelerators_with_fixed_stress_converge_to_the_undrained_state(relaxation, omega):
+    sim = Simulation(stiff(relaxation, omega=omega, fixed_stress=1.0))
+    res = sim.run()
+    c = res.summary["coupling"]
+    assert c["unconverged_steps"] == 0
+    print(relaxation, "mean sub-iterations", c["mean_iterations"], "max", c["max_iterations"])
+    col, _ = column_nodes(sim.mesh)
+    p = res.fields["pressure"][col] / P0
+    element_mean = 0.5 * (p[1:] + p[:-1])
+    # below the drained top element the resin carries the load (undrained, Skempton B = 1)
+    assert np.allclose(element_mean[1:], 1.0, atol=0.03), element_mean
+    settlement = -res.fields["displacement"][col[0], 2]
+    assert settlement < 0.01 * P0 * 10.0 / 1.0       # < 1 % of the drained settlement
+    # Known limitation (equal-order Q1 pressure with one-point hexes is not inf-sup stable
+    # in the undrained limit): the nodal pressure shows a checkerboard around p0 that the
+    # mechanics does not see. This assertion documents it; a pressure stabilisation of
+    # the flow equation (Aguilar et al. 2008) should remove it and then flip this check.
+    assert np.max(np.abs(p[1:] - 1.0)) > 0.5
+
+
+def test_fixed_stress_makes_plain_relaxation_converge_on_terzaghi():
+    out, res = run_terzaghi(terzaghi_scene("constant", omega=1.0, fixed_stress=1.0, end=2.0),
+                            tv=(0.05, 0.2))
+    for T, (perr, s, U) in out.items():
+        assert perr < 0.02 and abs(s - U) / U < 0.02, (T, perr, s, U)
+    c = res.summary["coupling"]
+    assert c["unconverged_steps"] == 0
+    print("constant + fixed stress: mean sub-iterations", c["mean_iterations"])
