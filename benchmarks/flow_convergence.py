@@ -114,6 +114,7 @@ def main():
         print(f"\n# {name}")
         print(f"{'N':>6} {'error':>11} {'time (s)':>9} {'order':>6}")
         rows = []
+        fn(ns[0])       # warm-up: compiled kernels and caches of this path
         for n in ns:
             t0 = time.perf_counter()
             e = fn(n)

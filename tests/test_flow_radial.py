@@ -107,7 +107,8 @@ def test_elliptic_front_rotated_fibers_circular_hole():
     """Fibers at 30° on a mesh that knows nothing of them: the ellipse turns with K.
 
     Circular hole: the reference is the equal-area approximation, whose error decays as
-    the front grows (measured axis-ratio error 1.3 % at x_f ≈ 25 mm, 0.8 % at 45 mm).
+    the front grows (measured axis-ratio error 2.0 % at x_f ≈ 30 mm, 1.4 % at 39 mm and
+    1.2 % at 46 mm on this mesh; 1.3 % and 0.7 % at 25 and 45 mm on a finer one).
     """
     mesh = polar_plate(R0, 60.0, 40, 48, thickness=H, fiber_angle=30.0)
     hole = np.pi / 4 * R0**4 * np.eye(2)
