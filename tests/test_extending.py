@@ -44,7 +44,7 @@ def test_custom_submodel_schema_is_validated():
 
 def filling(permeability, phi=0.5):
     return {
-        "time": {"end": 10.0, "step": 2.5},
+        "time": {"end": 2.5, "step": 0.5},   # the front reaches ~14 mm of 20
         "mesh": {"size": [20.0, 2.0], "elements": [20, 1],
                  "plies": {"count": 1, "thickness": 1.0}},
         "preform": {"fiber_volume_content": phi},
