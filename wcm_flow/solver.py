@@ -27,8 +27,9 @@ from wcm_core.schema import Choice, Float, Int, Section
 
 from . import krylov
 
-#: pre- and post-smoother; a forward sweep before and a backward sweep after keep the
-#: V-cycle symmetric (required by CG)
+#: pre- and post-smoother: symmetric Gauss-Seidel keeps the V-cycle symmetric (required by
+#: CG); forward-before/backward-after also would, with one sweep less and ~35 % more
+#: iterations (measured: no faster on the benchmark)
 PRE = ("gauss_seidel", {"sweep": "symmetric"})
 POST = ("gauss_seidel", {"sweep": "symmetric"})
 
@@ -185,8 +186,10 @@ class AMGSolver:
         self.stats.update(iterations=n_it, residual=rel)
         if info != 0 or not np.all(np.isfinite(x)) or rel > 10 * self.params["rtol"]:
             raise RunError(
-                f"flow: AMG-CG did not converge to rtol {self.params['rtol']:g} in "
-                f"{self.params['maxiter']} iterations (relative residual {rel:.3g})",
+                f"flow: AMG-CG did not converge to rtol {self.params['rtol']:g} "
+                f"(relative residual {rel:.3g} after {n_it} iterations, maxiter "
+                f"{self.params['maxiter']}; try solver.strength = \"evolution\" for thin "
+                f"elements or strong anisotropy)",
                 {"solver": "amg", "residuals": [float(r / nb) for r in res]})
         if self.base_iterations is None:
             self.base_iterations = max(n_it, 1)
