@@ -93,3 +93,48 @@ def run_terzaghi(scene, tv=(0.05, 0.2, 0.5), p0=0.002):
             s = -float(np.asarray(sim.registry.read("displacement"))[col[0], 2]) / (p0 * 10.0)
             out[T] = (float(np.max(np.abs(p - pref))), s, U[T])
     return out, sim.finish()
+
+
+def squeeze_strip_scene(in_plane="blocked", nx=50, end=2.0, dt=0.05, fixed_stress=1.0):
+    """The strip of refs/squeeze, deformable: 100 × 2 × 2 mm UD-NCF (fibers at 90°, the
+    resin flows perpendicular to them), φ0 = 0.42, closed at x = 0, vent at x = 100,
+    plates closing at 0.05 mm/s, source permeability law, μ = 1e-7 MPa·s.
+
+    ``in_plane = "blocked"``: every node is held in x and y, so the compaction is
+    uniform and the reference's deformable (K(φ(t))) profile applies exactly;
+    ``"free"``: only the closed end is held in x (as the source's strip study).
+    """
+    if in_plane == "blocked":
+        bc = [{"region": "all", "pin": ["x", "y"]}]
+    else:
+        bc = [{"region": "front", "pin": ["y"]}, {"region": "back", "pin": ["y"]},
+              {"region": "left", "pin": ["x"]}]
+    friction = {"law": "coulomb", "coefficient": 0.2, "tau_max": 1e-4}
+    return {
+        "scene": {"name": f"squeeze_{in_plane}"},
+        "time": {"end": end, "step": dt},
+        "mesh": {"size": [100.0, 2.0], "elements": [nx, 1],
+                 "plies": {"count": 2, "thickness": 1.0, "angle": 90.0}},
+        "preform": {"fiber_volume_content": 0.42},
+        "materials": {"ply": {"membrane": "udncf",
+                              "compaction": {"law": "kit-exponential", "phi_ref": 0.12}}},
+        "tools": [{"name": "punch", "side": "top", "velocity": [0.0, 0.0, -0.05],
+                   "friction": friction},
+                  {"name": "plate", "side": "bottom", "friction": friction}],
+        "boundary": bc,
+        "forming": {"damping": 200.0,
+                    "mass_scaling": {"type": "selective", "target_dt": 2e-5}},
+        "flow": {"viscosity": 1e-7, "vents": ["right"], "initial_fill": ["all"],
+                 "solver": {"kind": "direct"}},
+        "coupling": {"scheme": "strong",
+                     "subiterations": {"rtol": 1e-5, "atol": 1e-6,
+                                       "fixed_stress": fixed_stress}},
+        "output": NO_OUTPUT,
+    }
+
+
+def bottom_line(mesh):
+    """Nodes of the bottom front edge (y = 0, z = 0), ordered in x."""
+    p = mesh.points
+    line = np.flatnonzero((p[:, 1] == 0.0) & (p[:, 2] == 0.0))
+    return line[np.argsort(p[line, 0])]

@@ -6,12 +6,13 @@ form of the mixture's equilibrium gives, per skeleton node a, on the current geo
     f_a = ∫ Bᵀ p m dv = ∫ p ∇N_a dv                       (DESIGN §2.4)
 
 which already contains the buoyancy share −φ∇p and the drag share −(1−φ)∇p (their sum
-−∇p after integration by parts, plus the boundary term ∮ N_a p n da that the tools and
-walls carry: the contact force on a tool is then the total reaction, effective plus
-fluid). On faces where the stack is immersed in resin at the same pressure (no tool,
-no wall), the resin's traction −p n acts too and ``immersed`` faces subtract it:
-f_a −= ∮ N_a p n da. A uniform pressure on a fully immersed block then gives f = 0
-exactly (the divergence theorem holds exactly for trilinear hexes with 2×2×2 points).
+−∇p after integration by parts, plus the boundary term ∮ N_a p n da). On faces where
+the resin itself presses on something outside — a tool, or resin around an immersed
+stack — that outside takes the traction p n directly, and ``loaded_faces`` subtract the
+boundary term there: f_a −= ∮ N_a p n da. The tool's reaction is then the skeleton's
+contact (effective) force plus ∮ p n da. A uniform pressure on a fully immersed block
+gives f = 0 exactly (the divergence theorem holds exactly for trilinear hexes with
+2×2×2 points).
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ def _grad_n(x):
     return np.einsum("qaj,mqji->mqai", _DN, inv), det
 
 
-def nodal_fluid_force(points, cells, pressure, immersed_faces=None):
-    """f_a = ∫ p ∇N_a dv − ∮_immersed N_a p n da, shape (n, 3), N.
+def nodal_fluid_force(points, cells, pressure, loaded_faces=None):
+    """f_a = ∫ p ∇N_a dv − ∮_loaded N_a p n da, shape (n, 3), N.
 
     Parameters
     ----------
@@ -44,8 +45,8 @@ def nodal_fluid_force(points, cells, pressure, immersed_faces=None):
         Hexahedra (VTK order).
     pressure : ndarray (n,)
         Nodal pore pressure (MPa).
-    immersed_faces : ndarray (k, 4), optional
-        Outward quads on which the surrounding resin presses with the same pressure.
+    loaded_faces : ndarray (k, 4), optional
+        Outward quads where the resin presses on a tool or on surrounding resin.
     """
     x = points[cells]
     g, det = _grad_n(x)
@@ -53,8 +54,8 @@ def nodal_fluid_force(points, cells, pressure, immersed_faces=None):
     fe = np.einsum("mq,mq,mqai->mai", pq, det, g)     # weights are 1 for 2x2x2 Gauss
     f = np.zeros((len(points), 3))
     np.add.at(f, cells.ravel(), fe.reshape(-1, 3))
-    if immersed_faces is not None and len(immersed_faces):
-        f -= face_pressure_force(points, immersed_faces, pressure)
+    if loaded_faces is not None and len(loaded_faces):
+        f -= face_pressure_force(points, loaded_faces, pressure)
     return f
 
 

@@ -58,29 +58,35 @@ class _Coupled(CouplingScheme):
                     "Drag share −(1−φ)∇p of the fluid force density (output only)")
         self._publish_split()
 
-    def tool_forces(self):
-        """History columns: fluid and effective parts of each tool's reaction (N).
+    def contact_faces(self):
+        """Per tool, the faces it presses on: all of its side, or (when the skeleton
+        publishes contact_pressure) those whose four nodes touch."""
+        contact = self.registry.get("contact_pressure")
+        if contact is None:
+            return dict(self.tool_faces)
+        c = np.asarray(contact) > 0.0
+        return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
 
-        The fluid part is the resin pressure on the faces the tool presses on, ∮ p n da
-        (only faces whose nodes all touch, when the skeleton publishes contact_pressure);
-        the effective part is the skeleton's reported total reaction minus it.
+    def tool_forces(self):
+        """History columns: effective, fluid and total reaction of each tool (N).
+
+        The resin presses on the tool directly: the fluid part is ∮ p n da over the faces
+        the tool presses on; the effective part is the skeleton's contact force (the
+        forming's reported tool force); the total is their sum.
         """
         reg = self.registry
         p, x = reg.get("pressure"), reg.get("coordinates")
         if p is None or x is None or not self.tool_faces:
             return {}
-        contact = reg.get("contact_pressure")
-        total = self.solid.diagnostics()
+        effective = self.solid.diagnostics()
         out = {}
-        for name, faces in self.tool_faces.items():
-            if contact is not None:
-                faces = faces[np.all(np.asarray(contact)[faces] > 0.0, axis=1)]
+        for name, faces in self.contact_faces().items():
             f = face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
             for i, c in enumerate("xyz"):
                 out[f"{name}.fluid_force_{c}"] = float(f[i])
-                tot = total.get(f"{name}.force_{c}")
-                if tot is not None:
-                    out[f"{name}.effective_force_{c}"] = float(tot) - float(f[i])
+                eff = effective.get(f"{name}.force_{c}")
+                if eff is not None:
+                    out[f"{name}.total_force_{c}"] = float(eff) + float(f[i])
         return out
 
     def diagnostics(self):
@@ -192,8 +198,18 @@ class StrongCoupling(_Coupled):
         self._fill_prev = None
 
     def _force(self, p):
+        """f_a = ∫ p ∇N_a dv − ∮ N_a p n da over immersed faces and tool contact faces.
+
+        On a tool face the resin presses on the tool itself, so the penalty contact of the
+        skeleton carries only the effective stress (its stiffness is scaled to the drained
+        skeleton; carrying the undrained load through it would let the tool penetrate).
+        """
         x = np.asarray(self.registry.read("coordinates"))
-        return nodal_fluid_force(x, self.mesh.cells, p, self.immersed)
+        faces = [f for f in self.contact_faces().values() if len(f)]
+        if self.immersed is not None:
+            faces.append(self.immersed)
+        loaded = np.concatenate(faces) if faces else None
+        return nodal_fluid_force(x, self.mesh.cells, p, loaded)
 
     def advance(self, t, dt):
         """One coupling step; with an adaptive step, cut back and retry on failure."""
