@@ -125,3 +125,20 @@ def test_inverted_geometry_is_an_error():
     reg.publish("coordinates", x, "test")
     with pytest.raises(RunError, match="inverted"):
         model.advance(0.0, 1.0)
+
+
+def test_negative_flux_into_empty_control_volume_is_an_error():
+    """K1 = 4 K2 on square elements: the trilinear matrix couples positively across the
+    fibers, so an empty node next to the inlet would have to give resin. The run stops
+    and says why and what to do (examples/radial_injection.toml stretches the elements)."""
+    sc = scene(vents=[], inlets=[{"region": "hole", "pressure": 0.1}],
+               permeability={"law": "constant", "K1": 2e-5, "K2": 5e-6})
+    sc["mesh"] = {"size": [20.0, 20.0], "elements": [20, 20],
+                  "plies": {"count": 1, "thickness": 1.0},
+                  "sets": {"hole": {"cylinder": {"center": [0.0, 0.0], "radius": 2.0}}}}
+    with pytest.raises(RunError, match="positive off-diagonal couplings") as exc:
+        wcm_core.run(sc)
+    assert exc.value.diagnostic["inflow"] < 0
+    sc["mesh"]["elements"] = [10, 20]     # elements 2 mm × 1 mm: √(K1/K2) = 2
+    res = wcm_core.run(sc)
+    assert abs(res.summary["submodels"]["flow"]["resin_balance"]["relative_error"]) < 1e-10
