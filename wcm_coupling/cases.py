@@ -95,7 +95,8 @@ def run_terzaghi(scene, tv=(0.05, 0.2, 0.5), p0=0.002):
     return out, sim.finish()
 
 
-def squeeze_strip_scene(in_plane="blocked", nx=50, end=2.0, dt=0.05, fixed_stress=1.0):
+def squeeze_strip_scene(in_plane="blocked", nx=50, end=2.0, dt=0.05, fixed_stress=1.0,
+                        length=100.0, wet=True):
     """The strip of refs/squeeze, deformable: 100 × 2 × 2 mm UD-NCF (fibers at 90°, the
     resin flows perpendicular to them), φ0 = 0.42, closed at x = 0, vent at x = 100,
     plates closing at 0.05 mm/s, source permeability law, μ = 1e-7 MPa·s.
@@ -103,6 +104,7 @@ def squeeze_strip_scene(in_plane="blocked", nx=50, end=2.0, dt=0.05, fixed_stres
     ``in_plane = "blocked"``: every node is held in x and y, so the compaction is
     uniform and the reference's deformable (K(φ(t))) profile applies exactly;
     ``"free"``: only the closed end is held in x (as the source's strip study).
+    ``wet = False``: the same stack dry (no flow, no coupling).
     """
     if in_plane == "blocked":
         bc = [{"region": "all", "pin": ["x", "y"]}]
@@ -113,7 +115,7 @@ def squeeze_strip_scene(in_plane="blocked", nx=50, end=2.0, dt=0.05, fixed_stres
     return {
         "scene": {"name": f"squeeze_{in_plane}"},
         "time": {"end": end, "step": dt},
-        "mesh": {"size": [100.0, 2.0], "elements": [nx, 1],
+        "mesh": {"size": [length, 2.0], "elements": [nx, 1],
                  "plies": {"count": 2, "thickness": 1.0, "angle": 90.0}},
         "preform": {"fiber_volume_content": 0.42},
         "materials": {"ply": {"membrane": "udncf",
@@ -130,7 +132,11 @@ def squeeze_strip_scene(in_plane="blocked", nx=50, end=2.0, dt=0.05, fixed_stres
                      "subiterations": {"rtol": 1e-5, "atol": 1e-6,
                                        "fixed_stress": fixed_stress}},
         "output": NO_OUTPUT,
-    }
+    } if wet else _dry(squeeze_strip_scene(in_plane, nx, end, dt, fixed_stress, length))
+
+
+def _dry(scene):
+    return {k: v for k, v in scene.items() if k not in ("flow", "coupling")}
 
 
 def bottom_line(mesh):

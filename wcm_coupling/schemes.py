@@ -70,9 +70,10 @@ class _Coupled(CouplingScheme):
     def tool_forces(self):
         """History columns: effective, fluid and total reaction of each tool (N).
 
-        The resin presses on the tool directly: the fluid part is ∮ p n da over the faces
-        the tool presses on; the effective part is the skeleton's contact force (the
-        forming's reported tool force); the total is their sum.
+        Same convention as the forming's ``NAME.force_*``: the force the tool exerts on
+        the stack. The resin presses on the tool directly, so its part is −∮ p n da over
+        the faces the tool presses on (n outward from the stack); the effective part is
+        the skeleton's contact force (``forming.NAME.force_*``); the total is their sum.
         """
         reg = self.registry
         p, x = reg.get("pressure"), reg.get("coordinates")
@@ -81,7 +82,7 @@ class _Coupled(CouplingScheme):
         effective = self.solid.diagnostics()
         out = {}
         for name, faces in self.contact_faces().items():
-            f = face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
+            f = -face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
             for i, c in enumerate("xyz"):
                 out[f"{name}.fluid_force_{c}"] = float(f[i])
                 eff = effective.get(f"{name}.force_{c}")
