@@ -142,10 +142,15 @@ class StrongCoupling(_Coupled):
                                        "the first one of the step.", gt=1),
         }, "Sub-iterations of each coupling step."),
         "step": Section({
-            "adaptive": Bool(False, "Adapt the coupling step (time.step is the largest)."),
+            "adaptive": Bool(False, "Adapt the coupling step (time.step is the largest). "
+                             "A step that does not converge is repeated with cut-back; note "
+                             "that for consolidation-type stiffness shorter steps converge "
+                             "worse (the split's gain grows like 1/Δt), so cut-back helps "
+                             "with nonlinear events (contact, fill), not with that."),
+            "initial": Float(None, "First coupling step (default: time.step).", "s", gt=0),
             "min": Float(1e-9, "Smallest coupling step.", "s", gt=0),
-            "target_iterations": Int(6, "Sub-iterations aimed at: fewer grow the step, "
-                                     "more shrink it.", ge=1),
+            "target_iterations": Int(6, "The step grows while a step needs at most this "
+                                     "many sub-iterations.", ge=1),
             "growth": Float(1.5, "Growth factor of the step.", gt=1),
             "cutback": Float(0.5, "Cut-back factor on non-convergence (the step is "
                              "repeated).", gt=0, lt=1),
@@ -195,7 +200,7 @@ class StrongCoupling(_Coupled):
         self.stats = {"iterations": 0, "max_iterations": 0, "unconverged_steps": 0,
                       "steps": 0, "cutbacks": 0}
         self._last = {}
-        self.dt_next = None
+        self.dt_next = self.params["step"]["initial"]
         self._fill_prev = None
 
     def _force(self, p):
@@ -252,9 +257,9 @@ class StrongCoupling(_Coupled):
         """Coupling-step control on sub-iterations, pressure change and front progress."""
         step = self.params["step"]
         p = np.asarray(self.registry.read("pressure"))
-        factor = step["growth"] if k <= max(step["target_iterations"] // 2, 1) else 1.0
-        if k > step["target_iterations"]:
-            factor = step["cutback"]
+        # few sub-iterations: grow. Many do not shrink the step: for consolidation-type
+        # stiffness the split's gain grows like 1/Δt, so a shorter step converges worse.
+        factor = step["growth"] if k <= step["target_iterations"] else 1.0
         if step["max_pressure_change"] is not None:
             change = float(np.linalg.norm(p - p_start)) / max(float(np.linalg.norm(p)), 1e-300)
             if change > step["max_pressure_change"]:
