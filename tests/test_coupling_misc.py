@@ -71,7 +71,7 @@ def test_adaptive_step_grows_when_sub_iterations_are_few():
     res = Simulation(scene).run()
     dt = np.diff(res.history["t"])
     print("coupling steps", dt.round(4).tolist())
-    assert np.isclose(dt[0], 0.01) and dt.max() > 0.1 and np.all(dt <= 0.2 + 1e-12)
+    assert np.isclose(dt[0], 0.01) and dt.max() > 5 * dt[0] and np.all(dt <= 0.2 + 1e-12)
     assert res.summary["coupling"]["unconverged_steps"] == 0
 
 

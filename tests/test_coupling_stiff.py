@@ -37,15 +37,28 @@ def test_accelerators_with_fixed_stress_converge_to_the_undrained_state(relaxati
     print(relaxation, "mean sub-iterations", c["mean_iterations"], "max", c["max_iterations"])
     col, _ = column_nodes(sim.mesh)
     p = res.fields["pressure"][col] / P0
-    element_mean = 0.5 * (p[1:] + p[:-1])
-    # below the drained top element the resin carries the load (undrained, Skempton B = 1)
-    assert np.allclose(element_mean[1:], 1.0, atol=0.03), element_mean
+    # below the drained top node the resin carries the load (undrained, Skempton B = 1)
+    assert np.allclose(p[1:], 1.0, atol=0.01), p
+    # the true drained layer is sqrt(c_v t) = 0.016 mm thick; the stabilisation smears it
+    # over the top element (h = 1 mm): settlement ≈ h p0 / (2M) = 1e-3 mm, 5 % of the
+    # drained 0.02 mm. Assert the undrained character with that resolution limit.
     settlement = -res.fields["displacement"][col[0], 2]
-    assert settlement < 0.01 * P0 * 10.0 / 1.0       # < 1 % of the drained settlement
-    # Known limitation (equal-order Q1 pressure with one-point hexes is not inf-sup stable
-    # in the undrained limit): the nodal pressure shows a checkerboard around p0 that the
-    # mechanics does not see. This assertion documents it; a pressure stabilisation of
-    # the flow equation (Aguilar et al. 2008) should remove it and then flip this check.
+    assert settlement < 0.1 * P0 * 10.0 / 1.0
+    assert abs(res.summary["submodels"]["flow"]["resin_balance"]["relative_error"]) < 1e-10
+
+
+def test_without_pressure_stabilisation_the_undrained_pressure_checkerboards():
+    """Why coupling.pressure_stabilisation defaults to 1: equal-order trilinear pressure
+    with one-point hexahedra is not inf-sup stable in the undrained limit. Without the
+    stabilisation the nodal pressure alternates around p0 (the mechanics does not see it:
+    element means stay at p0)."""
+    scene = stiff("iqn-ils", fixed_stress=1.0)
+    scene["coupling"]["pressure_stabilisation"] = 0.0
+    sim = Simulation(scene)
+    res = sim.run()
+    col, _ = column_nodes(sim.mesh)
+    p = res.fields["pressure"][col] / P0
+    assert np.allclose(0.5 * (p[2:] + p[1:-1]), 1.0, atol=0.03)
     assert np.max(np.abs(p[1:] - 1.0)) > 0.5
 
 

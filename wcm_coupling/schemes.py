@@ -22,6 +22,7 @@ import warnings
 
 import numpy as np
 
+from wcm_core import hexgeom
 from wcm_core.driver import CouplingScheme
 from wcm_core.errors import RunError, SceneError
 from wcm_core.plugins import coupling_schemes
@@ -30,6 +31,8 @@ from wcm_core.schema import Bool, Choice, Float, Int, Named, Regions, Section
 from .accelerators import relaxations
 from .fluid_force import face_pressure_force, force_split, nodal_fluid_force
 from .log import CouplingLog
+
+_DN0 = hexgeom.shape_gradients(np.zeros(3))   # dN/dξ at the element centre (8, 3)
 
 
 def _owner(registry, field):
@@ -159,6 +162,10 @@ class StrongCoupling(_Coupled):
             "max_fill_change": Float(None, "Largest change of any fill factor per step "
                                      "(front progress).", gt=0, le=1),
         }, "Coupling-step control."),
+        "pressure_stabilisation": Float(1.0, "Factor of the pressure stabilisation of the "
+                                        "flow in the undrained limit, τ = factor h²/(4M) "
+                                        "per element axis (Aguilar et al. 2008; 1 is the "
+                                        "published value, 0 switches it off).", ge=0),
         "on_divergence": Choice(("stop", "continue"), "stop", "Stop the run with a "
                                 "diagnostic, or continue with the last iterate (flagged in "
                                 "summary.json)."),
@@ -195,6 +202,14 @@ class StrongCoupling(_Coupled):
             if not reg.has("tangent_modulus"):
                 raise SceneError([("coupling.subiterations.fixed_stress", "the skeleton "
                                    "submodel publishes no 'tangent_modulus' field")])
+        if self.params["pressure_stabilisation"] > 0:
+            if not reg.has("tangent_modulus"):
+                raise SceneError([("coupling.pressure_stabilisation", "the skeleton "
+                                   "submodel publishes no 'tangent_modulus' field")])
+            reg.declare("pressure_stabilisation", "element", (3, 3), "mm^2/MPa", "coupling",
+                        "Stabilisation tensor τ of the flow balance (undrained limit)")
+            reg.publish("pressure_stabilisation", np.zeros((self.mesh.n_elements, 3, 3)),
+                        "coupling")
         self.log = CouplingLog(self.out_dir)
         self.step_index = 0
         self.stats = {"iterations": 0, "max_iterations": 0, "unconverged_steps": 0,
@@ -274,6 +289,16 @@ class StrongCoupling(_Coupled):
             self._fill_prev = f.copy()
         self.dt_next = max(dt * factor, step["min"])
 
+    def _publish_stabilisation(self, factor):
+        """τ_e = factor J Jᵀ / M_e (mm²/MPa): J = dx/dξ at the element centre, so τ holds
+        (h_i/2)² = h_i²/4 along each element axis i; M_e the softest current tangent."""
+        reg = self.registry
+        x = np.asarray(reg.read("coordinates"))[self.mesh.cells]
+        J = np.einsum("mai,aj->mij", x, _DN0)
+        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
+        reg.publish("pressure_stabilisation",
+                    factor * np.einsum("mij,mkj->mik", J, J) / k[:, None, None], "coupling")
+
     def _publish_fixed_stress(self, p, factor):
         """S_a = factor Σ_e V_e / (8 K_e), K_e the softest current tangent of element e (a
         conservative drained modulus: a larger storage damps more), and p^(k−1) = p."""
@@ -309,6 +334,8 @@ class StrongCoupling(_Coupled):
             reg.publish("external_force", self._force(p), "coupling")
             if sub["fixed_stress"] is not None:
                 self._publish_fixed_stress(p, sub["fixed_stress"])
+            if self.params["pressure_stabilisation"] > 0:
+                self._publish_stabilisation(self.params["pressure_stabilisation"])
             try:
                 self.solid.advance(t, dt)
                 self.fluid.advance(t, dt)

@@ -44,7 +44,13 @@ from wcm_core.schema import (
 
 from . import solver as _solver
 from .assembly import DarcyPattern
-from .fill import FrontProbe, face_weights, fill_step_limit
+from .fill import (
+    FrontProbe,
+    face_weights,
+    fill_step_limit,
+    limit_front_outflow,
+    positive_couplings,
+)
 from .permeability import make_law, permeability_tensors
 
 
@@ -179,6 +185,7 @@ class FlowSubmodel(Submodel):
             self.rho_g = p["resin_density"] * np.asarray(registry.read("gravity"), dtype=float)
         # rigid preform: nothing publishes a geometry, so one assembly serves the whole run
         self._fs = None        # fixed-stress term, set per coupling step (see _fixed_stress)
+        self._stab = None      # pressure stabilisation, per coupling step (_stabilisation)
         self._rigid = not any(registry.has(f) for f in
                               ("coordinates", "fiber_volume_content", "material_frame"))
         self._cache = None
@@ -286,6 +293,9 @@ class FlowSubmodel(Submodel):
             data = data.copy()
             data[self.pattern.diag] += self._fs[0]
             b = b + self._fs[0] * self._fs[1]
+        if self._stab is not None:  # pressure stabilisation (τ/Δt) L (p − p(t))
+            data = data + self._stab[0]
+            b = b + self._stab[1] @ self._stab[2]
         data, rhs = _solver.apply_dirichlet(self.pattern, data, b, fixed, p_in)
         x0 = np.where(fixed, p_in, self._guess(dt, tau))
         self.timings["boundary"] += time.perf_counter() - tb
@@ -301,6 +311,21 @@ class FlowSubmodel(Submodel):
         st["residual"] = max(st["residual"], ss["residual"])
         self._last = ((fixed.copy(), p_in.copy(), np.array(b, copy=True)), p.copy())
         return p
+
+    def _stabilisation(self, geo, dt):
+        """Pressure stabilisation of the undrained limit, when the coupling publishes the
+        element tensor ``pressure_stabilisation`` τ (mm²/MPa): the term
+        (1/Δt) ∫ ∇w · τ ∇(p − p(t)) dv added to the balance (Aguilar, Gaspar, Lisbona and
+        Rodrigo 2008, τ = h²/(4M) for trilinear elements) removes the checkerboard of
+        equal-order pressure; it is O(h²) consistent and conserves resin (rows of the
+        operator sum to zero). Returns ``(data/Δt, L/Δt, p(t))`` or None."""
+        r = self.registry
+        tau = r.get("pressure_stabilisation") if r.has("pressure_stabilisation") else None
+        if tau is None or not np.any(tau):
+            return None
+        phi = self._geometry()[1]
+        lap = self.pattern.assemble(geo["x"], np.asarray(tau), phi, None).data / dt
+        return lap, self.pattern.matrix(lap), self.p.copy()
 
     def _fixed_stress(self, dt):
         """``(S/Δt, p^(k−1))`` of the fixed-stress term (S_a/Δt)(p_a − p_a^(k−1)) that a
@@ -344,7 +369,10 @@ class FlowSubmodel(Submodel):
         tu = time.perf_counter()
         asm = geo["asm"]
         A = self.pattern.matrix(asm.data)
+        if "couplings" not in geo:   # positive off-diagonals of A (cached with geo)
+            geo["couplings"] = positive_couplings(self.pattern, asm.data)
         self._fs = self._fixed_stress(dt)
+        self._stab = self._stabilisation(geo, dt)
         pore_new = asm.pore_volume
         if self.params["source"] == "volume_rate":
             s = np.asarray(self.registry.read("volume_rate"), dtype=float)
@@ -356,7 +384,7 @@ class FlowSubmodel(Submodel):
         tol = self.params["fill_tolerance"]
         tau = 0.0
         st = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
-              "amg_rebuilds": 0, "residual": 0.0}
+              "amg_rebuilds": 0, "residual": 0.0, "dropped": 0.0}
         while True:
             pore = self.pore_old + s * tau
             # once filled, a control volume stays filled (desaturation is not modelled): a
@@ -369,6 +397,12 @@ class FlowSubmodel(Submodel):
             b = g + q_in - s
             p = self._pressure(asm, fixed, p_in, b, dt, tau, st, t)
             inflow = g - A @ p + q_in           # net resin inflow per node (mm³/s)
+            # no resin out of an open control volume along a positive coupling (edge flux
+            # and its partner dropped: conservative; see fill.limit_front_outflow)
+            inflow, dropped = limit_front_outflow(inflow, p, geo["couplings"], ~filled, A)
+            st["dropped"] = max(st["dropped"], dropped)
+            if self._stab is not None:          # the stabilisation flux (rows sum to 0)
+                inflow -= self._stab[1] @ (p - self._stab[2])
             h = fill_step_limit(self.resin, pore, s, inflow, active, dt - tau)
             if dt - tau - h <= 1e-12 * dt:
                 h = dt - tau
