@@ -198,11 +198,16 @@ def scene_schema(builtin_only=False):
 
 
 def active_submodels(data):
-    """Classes of the submodels whose sections appear in the scene, in run order."""
+    """Classes of the submodels whose sections appear in the scene, in run order.
+
+    A section switches its submodel on when it is written in the scene, even empty
+    (``[cure]`` with all defaults); empty arrays of tables (``tools = []``) do not.
+    """
+    given = getattr(data, "raw", None) or data
     active = []
     for name, cls in submodels.items():
         keys = [name, *getattr(cls, "extra_sections", {})]
-        if any(data.get(k) not in (None, [], {}) for k in keys):
+        if any(k in given and given[k] is not None and given[k] != [] for k in keys):
             active.append(cls)
     return sorted(active, key=lambda c: (c.order, c.section))
 

@@ -77,6 +77,7 @@ class Probe:
         self._done = set()
         self.fields = list(spec["fields"])
         self.rows = []
+        self._written = 0
         self.columns = None
         if spec["frame"] == "reference":
             self.elem, self.xi = self._locate(mesh.points)
@@ -142,13 +143,16 @@ class Probe:
         return arr
 
     def write(self, out_dir):
-        if not self.rows:
+        """Append the samples not yet written to probes/NAME.csv (flushed: readable after
+        a failure; the file is started anew by the first write of a run)."""
+        if len(self.rows) <= self._written:
             return
         path = os.path.join(out_dir, f"{self.name}.csv")
-        tmp = path + ".tmp"
-        np.savetxt(tmp, np.vstack(self.rows), delimiter=",", header=",".join(self.columns),
-                   comments="", fmt="%.12g")
-        os.replace(tmp, path)
+        with open(path, "w" if self._written == 0 else "a") as fh:
+            if self._written == 0:
+                fh.write(",".join(self.columns) + "\n")
+            np.savetxt(fh, np.vstack(self.rows[self._written:]), delimiter=",", fmt="%.12g")
+        self._written = len(self.rows)
 
     def arrays(self):
         """Dict column -> array over all samples written so far."""
