@@ -85,3 +85,23 @@ def test_adaptive_step_repeats_an_unconverged_step_with_cut_back():
     with pytest.raises(RunError, match="no convergence in 3 sub-iterations") as err:
         Simulation(scene).run()
     assert err.value.diagnostic["t"] < 0.05 * 0.5 ** 4   # cut at least five times
+
+
+def test_fixed_stress_factor_outside_the_advised_range_warns():
+    scene = terzaghi_scene("iqn-ils", end=0.05, fixed_stress=2.0)
+    with pytest.warns(UserWarning, match=r"fixed_stress = 2.0 is outside \[1/6, 1\]"):
+        Simulation(scene)
+
+
+def test_coupled_scheme_needs_both_sides():
+    from wcm_core import SceneError
+
+    scene = terzaghi_scene("iqn-ils", end=0.05)
+    del scene["flow"]
+    with pytest.raises(SceneError, match="'strong' couples a skeleton and a flow submodel; "
+                                         "active: forming"):
+        Simulation(scene)
+    scene = terzaghi_scene(end=0.05)
+    scene["coupling"] = {"scheme": "none"}
+    with pytest.raises(SceneError, match="'none' runs forming or flow alone"):
+        Simulation(scene)
