@@ -127,18 +127,45 @@ def test_inverted_geometry_is_an_error():
         model.advance(0.0, 1.0)
 
 
-def test_negative_flux_into_empty_control_volume_is_an_error():
+def test_anisotropy_on_square_elements_runs():
     """K1 = 4 K2 on square elements: the trilinear matrix couples positively across the
-    fibers, so an empty node next to the inlet would have to give resin. The run stops
-    and says why and what to do (examples/radial_injection.toml stretches the elements)."""
+    fibers, so the FE flux would draw resin out of empty nodes next to the inlet. The fill
+    update drops those edge fluxes (conservatively); this used to stop with an error."""
     sc = scene(vents=[], inlets=[{"region": "hole", "pressure": 0.1}],
                permeability={"law": "constant", "K1": 2e-5, "K2": 5e-6})
     sc["mesh"] = {"size": [20.0, 20.0], "elements": [20, 20],
                   "plies": {"count": 1, "thickness": 1.0},
                   "sets": {"hole": {"cylinder": {"center": [0.0, 0.0], "radius": 2.0}}}}
-    with pytest.raises(RunError, match="positive off-diagonal couplings") as exc:
-        wcm_core.run(sc)
-    assert exc.value.diagnostic["inflow"] < 0
-    sc["mesh"]["elements"] = [10, 20]     # elements 2 mm × 1 mm: √(K1/K2) = 2
+    for elements in ([20, 20], [10, 20]):      # square; stretched by √(K1/K2) = 2
+        sc["mesh"]["elements"] = elements
+        res = wcm_core.run(sc)
+        flow = res.summary["submodels"]["flow"]
+        assert abs(flow["resin_balance"]["relative_error"]) < 1e-10
+        assert 0.0 < res.history["flow.filled_fraction"][-1] < 1.0
+        assert np.all(res.fields["fill_factor"] >= 0.0)
+    # the source's exponential law (K1/K2 ≈ 3.5) on square elements: stopped before, too
+    sc["mesh"]["elements"] = [20, 20]
+    sc["flow"]["permeability"] = {"law": "exponential"}
+    sc["time"] = {"end": 2.0, "step": 1.0}
     res = wcm_core.run(sc)
     assert abs(res.summary["submodels"]["flow"]["resin_balance"]["relative_error"]) < 1e-10
+    assert res.history["flow.filled_fraction"][-1] > res.history["flow.filled_fraction"][0]
+
+
+def test_resin_drawn_out_by_negative_pressure_is_an_error():
+    """A partially filled stack whose pores open (no inlet): the pressure goes negative
+    and the empty control volumes at the front would have to give resin (cavitation is
+    not modelled) — a genuine error, not the positive-coupling artefact."""
+    mesh = stack_mesh((10.0, 2.0), (10, 2), [1.0])
+    mesh.add_node_set("wet", np.flatnonzero(mesh.points[:, 0] <= 4.0 + 1e-9))
+    model, reg = flow_model(mesh, {"viscosity": 1e-7, "vents": ["right"],
+                                   "permeability": {"law": "constant", "K1": 1e-5},
+                                   "initial_fill": ["wet"], "solver": {"kind": "direct"}})
+    x = mesh.points.copy()
+    x[:, 2] *= 1.2                 # the mold opens: pore volumes grow by 20 %
+    model._rigid = False          # as if a moving-mesh provider published it
+    reg.declare("coordinates", "node", (3,), "mm", "test")
+    reg.publish("coordinates", x, "test")
+    with pytest.raises(RunError, match="negative") as exc:
+        model.advance(0.0, 1.0)
+    assert exc.value.diagnostic["inflow"] < 0

@@ -24,10 +24,10 @@ N_POR, MU, P_IN, R0 = INP["n"], INP["mu"], INP["p_in"], INP["r0"]
 H = 1.0  # plate thickness (mm)
 
 
-def front_radius(t, K):
-    """r_f(t) from the Lambert-W closed form of the reference."""
-    z = 4.0 * t * K * P_IN / (N_POR * MU * R0**2) - 1.0
-    return R0 * np.sqrt(z / np.real(lambertw(z / np.e)))
+def front_radius(t, K, r0=R0):
+    """r_f(t) from the Lambert-W closed form of the reference (hole radius ``r0``)."""
+    z = 4.0 * t * K * P_IN / (N_POR * MU * r0**2) - 1.0
+    return r0 * np.sqrt(z / np.real(lambertw(z / np.e)))
 
 
 def test_closed_form_matches_reference_tables():

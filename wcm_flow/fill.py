@@ -7,8 +7,10 @@ the pressure of the current filled set, the net resin inflow of node a is
     Q_a = -(A p - g)_a + q_a        (Darcy exchange with its neighbours + inlet flow)
 
 and R_a += Q_a h exactly (so the resin balance holds to round-off, whatever the linear
-solver's tolerance: a residual only shows as f slightly off 1). The sub-step ends when
-the next control volume fills (or empties): :func:`fill_step_limit`.
+solver's tolerance: a residual only shows as f slightly off 1). Where positive
+off-diagonal couplings of A would drain an open control volume, the edge fluxes are
+limited conservatively first (:func:`limit_front_outflow`). The sub-step ends when the
+next control volume fills (or empties): :func:`fill_step_limit`.
 """
 
 from __future__ import annotations
@@ -50,6 +52,99 @@ def fill_step_limit(resin, pore, pore_rate, inflow, active, h_max):
         h = min(h, float(np.min(resin[active][down] / -inflow[active][down])))
     return max(h, 0.0)
 
+
+def positive_couplings(pattern, data):
+    """Off-diagonal entries A_ij > 0 of the Darcy matrix, row by row: ``(ptr, j, A_ij)``
+    with the entries of row i at ``ptr[i]:ptr[i+1]``.
+
+    The trilinear matrix has them for anisotropic K on elements not stretched with it
+    (e.g. K1/K2 > 2 on square elements: the neighbours across the fibers) and for thin
+    elements under a through-thickness gradient: the only edges along which the FE flux
+    runs from low to high pressure (see :func:`limit_front_outflow`).
+    """
+    off = (data > 0.0) & (pattern.rows != pattern.indices)
+    ptr = np.searchsorted(np.asarray(pattern.rows)[off], np.arange(pattern.n + 1))
+    return ptr, np.asarray(pattern.indices[off], dtype=np.int64), np.asarray(data[off])
+
+
+def _row_entries(ptr, rows):
+    """Positions of the CSR entries of ``rows`` and the row of each (same order)."""
+    lo = ptr[rows]
+    cnt = ptr[rows + 1] - lo
+    start = np.repeat(lo - np.cumsum(cnt) + cnt, cnt)
+    return start + np.arange(int(cnt.sum())), np.repeat(rows, cnt)
+
+
+def limit_front_outflow(inflow, p, couplings, open_, A):
+    """Net nodal inflows with no open control volume drained by positive couplings.
+
+    Rows of A sum to zero, so the Darcy part of the net inflow is a sum of edge fluxes,
+    -(A p)_i = Σ_j F_ij with F_ij = -A_ij (p_j - p_i) = -F_ji (resin from j into i). An
+    open (not yet filled) control volume i is at p_i = 0; along a positive coupling
+    A_ij > 0 to a pressurised node j the edge flux F_ij = -A_ij p_j takes resin out of
+    it towards the higher pressure, an artefact of the non-M-matrix. Where that makes
+    the net inflow of i negative, those F_ij are scaled down (all by the same factor θ_i
+    ≤ 1) just enough that it becomes zero, and the partner fluxes F_ji at the filled
+    nodes j with them. So that j stays exactly full, the inflow it lost is taken back
+    from its outflows into other open control volumes k (F_kj > 0, in proportion, never
+    more than k's net inflow): a front-local redistribution; whatever cannot be taken
+    back stays as a deficit of j. Every change is made at both ends of an edge, so the
+    total inflow is unchanged to round-off (resin is conserved); open control volumes
+    with a non-negative net inflow are not touched, so where the FE flux is admissible
+    the result is unchanged. Edges with A_ij < 0 are left alone: an outflow there means
+    p_j < 0 (cavitation), a genuine error reported upstream.
+
+    Parameters
+    ----------
+    inflow : ndarray (n,)
+        Net nodal inflow g - A p + q_in (mm³/s).
+    p : ndarray (n,)
+        Pressure (0 on open nodes).
+    couplings : tuple
+        :func:`positive_couplings` of A.
+    open_ : ndarray of bool (n,)
+        Control volumes that are not filled.
+    A : scipy.sparse.csr_matrix
+        The Darcy matrix.
+
+    Returns
+    -------
+    inflow : ndarray (n,)
+        Limited net inflow (``inflow`` itself when nothing changes).
+    dropped : float
+        Sum of the dropped outflows (mm³/s).
+    """
+    rows = np.flatnonzero(open_ & (inflow < 0.0))
+    if rows.size == 0:
+        return inflow, 0.0
+    ptr, col, val = couplings
+    e, i = _row_entries(ptr, rows)
+    j = col[e]
+    f = -val[e] * (p[j] - p[i])                  # resin from j into the open CV i
+    out = f < 0.0
+    if not out.any():
+        return inflow, 0.0
+    i, j, f = i[out], j[out], f[out]
+    n = inflow.shape[0]
+    lost = -np.bincount(i, f, n)                 # positive-coupling outflow of each i
+    theta = np.divide(-inflow, lost, out=np.zeros(n), where=lost > 0.0)
+    f = f * np.minimum(theta, 1.0)[i]
+    d = -np.bincount(j, f, n)                    # inflow each j loses
+    inflow = inflow - np.bincount(i, f, n) + np.bincount(j, f, n)
+    # give it back to j from its outflows into other open control volumes
+    rows = np.flatnonzero(d > 0.0)
+    e, jj = _row_entries(A.indptr, rows)
+    k = A.indices[e].astype(np.int64)
+    fk = -A.data[e] * (p[jj] - p[k])             # resin from j into k
+    ok = open_[k] & (k != jj) & (fk > 0.0)
+    jj, k, fk = jj[ok], k[ok], fk[ok]
+    o = np.bincount(jj, fk, n)
+    red = fk * np.divide(np.minimum(d, o), o, out=np.zeros(n), where=o > 0.0)[jj]
+    want = np.bincount(k, red, n)
+    cap = np.divide(np.maximum(inflow, 0.0), want, out=np.ones(n), where=want > 0.0)
+    red = red * np.minimum(cap, 1.0)[k]
+    inflow = inflow - np.bincount(k, red, n) + np.bincount(jj, red, n)
+    return inflow, float(-f.sum())
 
 def face_weights(points, quads):
     """Nodal weights ∫ N_a ds over boundary quads (2×2 Gauss), as (node ids, weights)."""

@@ -397,8 +397,8 @@ class FlowSubmodel(Submodel):
             b = g + q_in - s
             p = self._pressure(asm, fixed, p_in, b, dt, tau, st, t)
             inflow = g - A @ p + q_in           # net resin inflow per node (mm³/s)
-            # no resin out of an open control volume along a positive coupling (edge flux
-            # and its partner dropped: conservative; see fill.limit_front_outflow)
+            # no open control volume drained along positive couplings (edge fluxes scaled
+            # down at both ends: conservative; see fill.limit_front_outflow)
             inflow, dropped = limit_front_outflow(inflow, p, geo["couplings"], ~filled, A)
             st["dropped"] = max(st["dropped"], dropped)
             if self._stab is not None:          # the stabilisation flux (rows sum to 0)
@@ -422,12 +422,9 @@ class FlowSubmodel(Submodel):
                 a = int(np.argmin(self.resin / pore1))
                 raise RunError(
                     f"flow: resin is drawn out of the empty control volume of node {a} at "
-                    f"t = {t + tau_new:g} s (net inflow {inflow[a]:.3g} mm³/s). Either the "
-                    f"pressure is negative nearby (cavitation and drainage are not modelled), "
-                    f"or the trilinear Darcy matrix has positive off-diagonal couplings: "
-                    f"anisotropic K on elements not stretched with it (e.g. K1/K2 = 4 on square "
-                    f"elements; use element sizes in the ratio sqrt(K1/K2)) or elements much "
-                    f"thinner than wide under a through-thickness pressure gradient",
+                    f"t = {t + tau_new:g} s (net inflow {inflow[a]:.3g} mm³/s): the pressure "
+                    f"is negative nearby (e.g. pores opening faster than resin can follow; "
+                    f"cavitation and drainage are not modelled)",
                     {"node": a, "t": t + tau_new, "inflow": float(inflow[a])})
             self.p = p
             tau = tau_new

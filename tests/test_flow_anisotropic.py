@@ -1,0 +1,81 @@
+"""Anisotropic filling on square elements (K1/K2 = 3.5, the source law's ratio).
+
+The trilinear Darcy matrix couples positively across the fibers there; the fill update
+drops the edge fluxes that would take resin out of an open control volume along those
+couplings (and the partner flux, taken back from the filled node's outflow into the
+front), so the run works, conserves resin and keeps filled control volumes full.
+
+Reference: tests/refs/radial.json, anisotropic case (exact for an elliptical hole with
+semi-axes r0 (K1/K2)^(1/4), r0 (K2/K1)^(1/4)): the front is an ellipse with
+x_f = ρ_f √(K1/Ke), y_f = ρ_f √(K2/Ke), ρ_f the isotropic front radius for Ke = √(K1 K2).
+"""
+
+import numpy as np
+import pytest
+from flow_meshes import flow_model
+from scipy.optimize import brentq
+from test_flow_radial import MU, N_POR, P_IN, front_radius
+
+from wcm_core import stack_mesh
+
+K1, RATIO = 2e-5, 3.5
+K2, KE = K1 / RATIO, K1 / np.sqrt(RATIO)
+R0 = 6.0                                      # hole "radius" (mm): 6 elements
+SX, SY = RATIO**0.25, RATIO**-0.25            # hole semi-axes / R0
+
+
+def plate(angle, size=60.0, n=60):
+    """Square plate, square 1 mm elements, fibers at ``angle``, elliptical hole turned with
+    them (node set: the nodes inside the ellipse)."""
+    mesh = stack_mesh((size, size), (n, n), [1.0], angles=angle,
+                      origin=(-size / 2, -size / 2, 0.0))
+    c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
+    x, y = mesh.points[:, 0], mesh.points[:, 1]
+    u, v = c * x + s * y, -s * x + c * y
+    mesh.add_node_set("hole", np.flatnonzero((u / (R0 * SX))**2 + (v / (R0 * SY))**2
+                                             <= 1.0 + 1e-9))
+    return mesh
+
+
+def ellipse(model, mesh):
+    """Semi-axes and major-axis angle of the resin (hole included: its nodes are full)."""
+    x = mesh.points[:, :2]
+    M = np.einsum("a,ai,aj->ij", model.resin, x, x) / N_POR
+    ab = model.resin.sum() / N_POR / np.pi
+    lam, vec = np.linalg.eigh(M)
+    a, b = np.sqrt(4 * lam[1] / (np.pi * ab)), np.sqrt(4 * lam[0] / (np.pi * ab))
+    return a, b, np.degrees(np.arctan2(vec[1, 1], vec[0, 1])) % 180.0
+
+
+def time_to_reach(x_f):
+    return brentq(lambda t: front_radius(t, KE, R0) * SX - x_f, 1e-6, 1e5)
+
+
+@pytest.mark.parametrize("angle", [0.0, 30.0])
+def test_elliptic_front_on_square_elements(angle):
+    mesh = plate(angle)
+    model, _ = flow_model(mesh, {"viscosity": MU,
+                                 "permeability": {"law": "constant", "K1": K1, "K2": K2},
+                                 "inlets": [{"region": "hole", "pressure": P_IN}],
+                                 "solver": {"kind": "direct"}}, phi0=1.0 - N_POR)
+    t = 0.0
+    for x_f in (20.0, 25.0):
+        t1 = time_to_reach(x_f)
+        model.advance(t, t1 - t)
+        t = t1
+        # 0°: the FE flux would drain empty control volumes next to the hole (the run
+        # stopped with an error before the limiter); 30°: it never does on this mesh
+        assert (model.stats["dropped"] > 0.0) == (angle == 0.0)
+        assert abs(model.balance_error()) < 1e-10
+        f = model.resin / model.pore_old
+        # filled control volumes stay full (a deficit the front could not give back: 3e-5)
+        assert f[model.filled].min() > 1.0 - 1e-4
+        assert f.min() >= -1e-12
+        a, b, ang = ellipse(model, mesh)
+        # measured (0° / 30°): axis ratio -0.4 % / +1.7 % at x_f = 20, -0.3 % / +1.1 % at 25
+        assert a / b == pytest.approx(np.sqrt(RATIO), rel=0.03)
+        assert abs((ang - angle + 90.0) % 180.0 - 90.0) < 0.5
+        # sizes -2 … -3.8 %: the staircase hole (nodes inside the ellipse) is smaller than
+        # the exact one; the isotropic run on the same mesh and hole gives -2.3 % at 25 mm
+        assert a == pytest.approx(x_f, rel=0.045)
+        assert b == pytest.approx(x_f * SY / SX, rel=0.045)
