@@ -8,15 +8,23 @@ One call of :func:`run_explicit` advances from ``t`` to ``t_end`` in explicit st
    (x_presc(t^{n+1}) − x^n)/Δt^n and their reaction recorded;
 3. x^{n+1} = x^n + Δt^n v^{n+½}; tools move; forces at n+1 (element kernel, contact).
 
-Δt^n = safety · 2/√(ω²_elem,max + ω²_contact,max) is recomputed every step from the
-current tangents (:mod:`wcm_forming.element`), so it follows compaction stiffening.
-Energies are integrated with the power at integer steps, P^n·½(Δt^{n−½} + Δt^n) with
-v^n = ½(v^{n−½} + v^{n+½}) (the trapezoidal rule of Belytschko's energy balance):
-internal work (element + hourglass), external work (loads, gravity, prescribed-motion
-reactions, tools), contact work (penalty storage + friction dissipation, taken on the
-relative velocity between node and tool) and damping. A balance error above half of
-the largest energy (after the first 50 steps) stops the run: that is what an unstable
-step looks like.
+Δt^n = safety · 2/√(ω²_elem,max + ω²_contact,max) from the current tangents
+(:mod:`wcm_forming.element`), so it follows compaction stiffening down; within a coupling
+step it only shrinks, and between coupling steps it grows by ``DT_GROWTH`` at most (a
+step following an excited mode's tangents up and down pumps energy into it).
+Energies are works by the trapezoidal rule in displacement (BLM eq. 6.2.14–16): a force
+f^n works on ½(Δx^{n−½} + Δx^{n+½}) = ½(Δt^{n−½} v^{n−½} + Δt^n v^{n+½}), exact for
+constant loads and linear springs with any step sequence: internal work (element +
+hourglass), external work (loads, gravity, prescribed-motion reactions, tools), contact
+work (penalty storage + friction dissipation, taken on the relative velocity between
+node and tool) and damping. The kinetic energy is taken with v^n = ½(v^{n−½} + v^{n+½}).
+The sums run to t^n + Δt^n/2; the net work of that half interval (``S_AHEAD``) is taken
+off in the balance at t^n. The first step starts from v^0 (its interval is Δt/2, its
+increment ½Δt v^{½}); the balance's initial kinetic energy ``S_KE0`` is the leapfrog's
+½ m v^{−½}·v^{½} with v^{−½} = 2v^0 − v^{½}, which closes the balance of a step load from
+rest once it has settled. A balance error above ``energy_tolerance`` of the largest
+energy so far (after the first 50 steps) stops the run: that is what an unstable step
+looks like (a stable one rings by about (ωΔt)²/4 of an excited mode's energy).
 
 Developers: numba's on-disk cache (``cache=True``) of the functions here does not notice
 edits of :mod:`wcm_forming.element` (the element kernel is compiled into them). After
@@ -38,8 +46,8 @@ OK, INVERTED, NONFINITE, UNSTABLE, MAX_STEPS = 0, 1, 2, 3, 4
 
 # indices of the float state vector
 (S_DT_PREV, S_KE, S_WINT, S_WEXT, S_ECON, S_EDAMP, S_WMS, S_EHG, S_KE0, S_DT, S_DT_MIN,
- S_DT_MAX, S_STEPS, S_DT_CRIT, S_WTOOL) = range(15)
-N_STATE = 15
+ S_DT_MAX, S_STEPS, S_DT_CRIT, S_WTOOL, S_AHEAD, S_EMAX, S_DT_BASE) = range(18)
+N_STATE = 18
 
 
 @njit(cache=True)
@@ -195,6 +203,16 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
         fcon[i, 2] += pr_fc[j, 2]
 
 
+#: largest growth of the explicit step from one coupling step to the next; within a coupling
+#: step it only shrinks. A step that follows the tangents of an excited mode up and down
+#: modulates Δt at the mode's frequency and pumps energy into it (parametric resonance:
+#: an undamped 2×2×2 cube at safety 0.8, re-dividing each coupling step of ~10 explicit
+#: steps, blew up so; a fixed step of the same size is stable). The growth applies to
+#: the step taken (rest/N): with N < 1/DT_GROWTH steps per coupling step N does not go
+#: down again, since letting the bound-limited candidate grow and N drop by one (a jump
+#: of 1/(N−1)) every few coupling steps pumped the same cube too.
+DT_GROWTH = 0.02
+
 #: below this many elements the element kernel runs on one thread (set by the caller):
 #: a parallel launch costs more than a small mesh's whole step
 PARALLEL_MIN_ELEMENTS = 4000
@@ -295,26 +313,46 @@ def _predict(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew):
 
 
 @njit(cache=True)
-def _update(first, dt, alpha, m_node, vhalf, vnew, x, fext, fbc, fint):
-    """Powers at t (v^n = ½(v^{n−½} + v^{n+½})), then v ← v^{n+½}, x ← x + Δt v.
+def _update(first, dt_prev, dt, alpha, m_node, vhalf, vnew, x, fext, fbc, fint):
+    """Work increments of the forces at t^n, then v ← v^{n+½}, x ← x + Δt v.
 
+    A force f^n works on ½(Δx^{n−½} + Δx^{n+½}) = ½(Δt^{n−½} v^{n−½} + Δt^n v^{n+½})
+    (the trapezoidal rule in displacement, BLM eq. 6.2.14–16: exact for constant loads and
+    linear springs, also when the step changes). At the first step (Δt^{−½} = 0, v^0 =
+    v^{−½}) that is ½Δt v^{½}; the leapfrog's initial kinetic energy ½ m v^{−½}·v^{½}
+    with the symmetric v^{−½} = v^0 − (v^{½} − v^0) is returned as ``ke0``.
     Serial on purpose: this pass is memory-bound, and a parallel launch on a busy
     2-core machine costs milliseconds (measured 2.5 ms for a trivial prange).
     """
-    ke = p_int = p_ext = p_damp = 0.0
+    ke = w_int = w_ext = w_damp = ahead = ke0 = 0.0
     for n in range(m_node.shape[0]):
         m = m_node[n]
         for i in range(3):
             vo = vhalf[n, i]
             vw = vnew[n, i]
-            vn = vo if first else 0.5 * (vo + vw)
-            ke += 0.5 * m * vn * vn
-            p_int += fint[n, i] * vn
-            p_ext += (fext[n, i] + fbc[n, i]) * vn
-            p_damp += alpha * m * vo * vn
+            dx = 0.5 * (dt_prev * vo + dt * vw)
+            if first:
+                ke += 0.5 * m * vo * vo
+                ke0 += 0.5 * m * (vo * vo - (vw - vo) * (vw - vo))
+            else:
+                vn = 0.5 * (vo + vw)
+                ke += 0.5 * m * vn * vn
+            w_int += fint[n, i] * dx
+            w_ext += (fext[n, i] + fbc[n, i]) * dx
+            w_damp += alpha * m * vo * dx
+            ahead += m * (vw - vo) * vw
             vhalf[n, i] = vw
             x[n, i] += dt * vw
-    return ke, p_int, p_ext, p_damp
+    return ke, w_int, w_ext, w_damp, ahead, ke0
+
+
+@njit(cache=True)
+def energy_balance(st):
+    """W_ext + W_ms − (E_kin − E_kin,0 + W_int + E_con + E_damp) at t^n: the work sums run
+    to t^n + Δt^n/2 (f^n has worked on ½Δx^{n+½} already), so the net work of that half
+    interval (``S_AHEAD``) is taken off."""
+    return (st[S_WEXT] + st[S_WMS] - st[S_AHEAD]
+            - (st[S_KE] - st[S_KE0] + st[S_WINT] + st[S_ECON] + st[S_EDAMP]))
 
 
 @njit(cache=True)
@@ -342,6 +380,7 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
     fbc = np.zeros((nn, 3))
     tool_acc = np.zeros(nt)
     steps = 0
+    dt_hold = 0.0
     while t < t_end - ttol:
         if steps >= max_steps:
             return MAX_STEPS, t
@@ -349,9 +388,21 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
                               tool_mode, tool_mass)
         dt_crit = 2.0 / math.sqrt(om2) if om2 > 0 else 1e300
         dt = fixed_dt if fixed_dt > 0 else safety * dt_crit
-        # equal steps to the end of the coupling step (no sliver of a last step)
         rest = t_end - t
-        dt = rest / math.ceil(rest / dt * (1.0 - 1e-12))
+        if dt_hold == 0.0 or dt < dt_hold * (1.0 - 1e-12):
+            if dt_hold == 0.0 and fixed_dt == 0.0 and st[S_DT_BASE] > 0.0:
+                # a new coupling step: the step grows by DT_GROWTH at most
+                dt = min(dt, (1.0 + DT_GROWTH) * st[S_DT_BASE])
+            # equal steps to the end of the coupling step (no sliver of a last step)
+            nsub = math.ceil(rest / dt * (1.0 - 1e-12))
+            # the reference for growth: the step taken, unless a coupling step shorter
+            # than the bound cut it (then the bound-limited candidate)
+            st[S_DT_BASE] = dt if nsub <= 1 else rest / nsub
+            dt = rest / nsub
+            dt_hold = dt
+        else:
+            # within a coupling step the step only shrinks (see DT_GROWTH)
+            dt = rest / max(1.0, math.floor(rest / dt_hold + 0.5))
         dt_prev = st[S_DT_PREV]
         first = dt_prev == 0.0
         dt_avg = 0.5 * (dt_prev + dt)
@@ -361,10 +412,10 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
             fv = history_value(bcf_hist[j], h_ptr, h_t, h_v, t)
             for i in range(3):
                 fbc[bcf_node[j], i] += bcf_share[j] * fv[i]
-        p_con = 0.0
+        w_con = 0.0
         _predict(dt_avg, alpha, m_node, vhalf, fext, fbc, fcon, fint, ftot, vnew)
         # prescribed components: velocity from the prescribed position at t + dt
-        p_reac = 0.0
+        w_reac = 0.0
         for j in range(bc_node.shape[0]):
             n, i = bc_node[j], bc_comp[j]
             target = X[n, i]
@@ -373,42 +424,54 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
                 target += d[i]
             vnew[n, i] = (target - x[n, i]) / dt
             reac = m_node[n] * (vnew[n, i] - vhalf[n, i]) / dt_avg - ftot[n, i]
-            vn = vhalf[n, i] if first else 0.5 * (vhalf[n, i] + vnew[n, i])
-            p_reac += reac * vn
+            w_reac += reac * 0.5 * (dt_prev * vhalf[n, i] + dt * vnew[n, i])
         for j in range(pr_node.shape[0]):
             n, T = pr_node[j], pr_tool[j]
             for i in range(3):
-                vn = vhalf[n, i] if first else 0.5 * (vhalf[n, i] + vnew[n, i])
-                p_con -= pr_fc[j, i] * (vn - tool_vel[T, i])
+                dx = 0.5 * (dt_prev * vhalf[n, i] + dt * vnew[n, i])
+                w_con -= pr_fc[j, i] * (dx - tool_vel[T, i] * dt_avg)
         # tools: force-controlled ones integrate their own motion, others do work
-        p_tool = 0.0
+        w_tool = 0.0
         ke = 0.0
-        p_damp = 0.0
+        w_damp = 0.0
+        ahead = 0.0
         for T in range(nt):
             if tool_mode[T] == 1:
                 fpress = history_value(tool_fext[T], h_ptr, h_t, h_v, t)[0]
                 fn = (tool_force[T, 0] * tool_n[T, 0] + tool_force[T, 1] * tool_n[T, 1]
                       + tool_force[T, 2] * tool_n[T, 2])
                 tool_acc[T] = (fpress - fn) / tool_mass[T] - alpha * tool_sdot[T]
-                sd_new = tool_sdot[T] + dt_avg * tool_acc[T]
-                sdn = tool_sdot[T] if first else 0.5 * (tool_sdot[T] + sd_new)
-                ke += 0.5 * tool_mass[T] * sdn * sdn
-                p_tool += fpress * sdn
-                p_damp += alpha * tool_mass[T] * tool_sdot[T] * sdn
+                sd0 = tool_sdot[T]
+                sd_new = sd0 + dt_avg * tool_acc[T]
+                ds = 0.5 * (dt_prev * sd0 + dt * sd_new)
+                if first:
+                    ke += 0.5 * tool_mass[T] * sd0 * sd0
+                    st[S_KE0] += 0.5 * tool_mass[T] * (sd0 * sd0 - (sd_new - sd0) ** 2)
+                else:
+                    sdn = 0.5 * (sd0 + sd_new)
+                    ke += 0.5 * tool_mass[T] * sdn * sdn
+                ahead += tool_mass[T] * (sd_new - sd0) * sd_new
+                w_tool += fpress * ds
+                w_damp += alpha * tool_mass[T] * sd0 * ds
                 tool_sdot[T] = sd_new
             else:
                 for i in range(3):
-                    p_tool += tool_force[T, i] * tool_vel[T, i]
-        # powers at t with v^n = ½(v^{n−½} + v^{n+½}), then v ← v^{n+½}, x ← x + Δt v
-        ke_n, p_int, p_ext, pd = _update(first, dt, alpha, m_node, vhalf, vnew, x, fext, fbc,
-                                         fint)
+                    w_tool += tool_force[T, i] * tool_vel[T, i] * dt_avg
+        # work increments of the forces at t, then v ← v^{n+½}, x ← x + Δt v
+        ke_n, w_int, w_ext, wd, ah, ke0 = _update(first, dt_prev, dt, alpha, m_node, vhalf,
+                                                  vnew, x, fext, fbc, fint)
+        if first:
+            st[S_KE0] += ke0
         ke += ke_n
-        p_damp += pd
-        st[S_WINT] += p_int * dt_avg
-        st[S_WEXT] += (p_ext + p_reac + p_tool) * dt_avg
-        st[S_WTOOL] += p_tool * dt_avg
-        st[S_ECON] += p_con * dt_avg
-        st[S_EDAMP] += p_damp * dt_avg
+        w_damp += wd
+        # net work of the half interval [t^n, t^n + Δt/2] already in the sums:
+        # ½ Δt f^n·v^{n+½} with f^n Δt_avg = m (v^{n+½} − v^{n−½})
+        st[S_AHEAD] = 0.5 * dt / dt_avg * (ahead + ah)
+        st[S_WINT] += w_int
+        st[S_WEXT] += w_ext + w_reac + w_tool
+        st[S_WTOOL] += w_tool
+        st[S_ECON] += w_con
+        st[S_EDAMP] += w_damp
         st[S_KE] = ke
         for T in range(nt):
             if tool_mode[T] == 1:
@@ -430,12 +493,13 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
                 if not jac[e] > 0.0:
                     out_int[0] = e
                     return INVERTED, t
-        if not math.isfinite(ke) or not math.isfinite(p_int):
+        if not math.isfinite(ke) or not math.isfinite(w_int):
             return NONFINITE, t
         st[S_EHG] = ehg_sum
-        bal = st[S_WEXT] + st[S_WMS] - (ke - st[S_KE0] + st[S_WINT] + st[S_ECON] + st[S_EDAMP])
-        scale = max(abs(st[S_WEXT]), ke, abs(st[S_WINT]), abs(st[S_ECON]), 1e-14)
-        # (not in the first steps: a velocity jump at t = 0 has an O(1) start-up error)
-        if st[S_STEPS] > 50 and abs(bal) > etol * scale and ke > 0.5 * etol * scale:
+        bal = energy_balance(st)
+        st[S_EMAX] = max(st[S_EMAX], abs(st[S_WEXT]), ke, abs(st[S_WINT]), abs(st[S_ECON]))
+        # against the largest energy so far: in an undamped oscillation all the current
+        # energies return to ~0 while the (bounded) error of the trapezoidal rule does not
+        if st[S_STEPS] > 50 and abs(bal) > etol * max(st[S_EMAX], 1e-14):
             return UNSTABLE, t
     return OK, t

@@ -789,9 +789,7 @@ class FormingSubmodel(Submodel):
 
     def energy_balance_error(self):
         e = self.energies()
-        bal = (e["external_work"] + e["mass_scaling_work"]
-               - (e["kinetic"] - self.st[ex.S_KE0] + e["internal"] + e["hourglass"]
-                  + e["contact"] + e["damping"]))
+        bal = float(ex.energy_balance(self.st))
         ref = max(abs(e["external_work"]), 1e-300)
         return bal, bal / ref
 
