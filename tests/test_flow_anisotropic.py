@@ -79,3 +79,35 @@ def test_elliptic_front_on_square_elements(angle):
         # the exact one; the isotropic run on the same mesh and hole gives -2.3 % at 25 mm
         assert a == pytest.approx(x_f, rel=0.045)
         assert b == pytest.approx(x_f * SY / SX, rel=0.045)
+
+
+def test_limiter_conserves_and_only_acts_where_needed():
+    """On the 0° plate's matrix with a pressurised half: total inflow unchanged to
+    round-off, no open control volume negative, admissible open nodes at most reduced
+    (the give-back to the filled neighbours), never below zero."""
+    from wcm_core.schema import validate
+    from wcm_flow import FlowSubmodel
+    from wcm_flow.assembly import DarcyPattern
+    from wcm_flow.fill import limit_front_outflow, positive_couplings
+    from wcm_flow.permeability import make_law, permeability_tensors
+
+    mesh = stack_mesh((10.0, 10.0), (10, 10), [1.0])
+    pat = DarcyPattern(mesh.cells, mesh.n_nodes)
+    law = make_law(validate(FlowSubmodel.schema, {
+        "viscosity": MU, "permeability": {"law": "constant", "K1": K1, "K2": K2}})["permeability"])
+    phi = np.full(mesh.n_elements, 0.5)
+    asm = pat.assemble(mesh.points, permeability_tensors(law, phi, mesh.frames) / MU, phi)
+    A = pat.matrix(asm.data)
+    filled = mesh.points[:, 1] <= 3.0 + 1e-9 + 0.3 * mesh.points[:, 0]
+    p = np.where(filled, 0.1 * (1.0 + np.sin(mesh.points[:, 0])), 0.0)
+    raw = -(A @ p)
+    assert raw[~filled].min() < 0.0                   # the FE flux drains open nodes
+    lim, dropped = limit_front_outflow(raw, p, positive_couplings(pat, asm.data), ~filled, A)
+    assert dropped > 0.0
+    assert lim.sum() == pytest.approx(raw.sum(), abs=1e-12 * np.abs(raw).sum())
+    assert lim[~filled].min() >= -1e-15 * np.abs(raw).max()
+    ok = ~filled & (raw >= 0.0)
+    assert np.all(lim[ok] <= raw[ok] + 1e-15)
+    # nothing to limit (no open node drained): the very same array back
+    fine = np.where(filled, 0.0, np.maximum(raw, 0.0))
+    assert limit_front_outflow(fine, p, positive_couplings(pat, asm.data), ~filled, A)[0] is fine

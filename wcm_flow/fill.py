@@ -89,9 +89,9 @@ def limit_front_outflow(inflow, p, couplings, open_, A):
     from its outflows into other open control volumes k (F_kj > 0, in proportion, never
     more than k's net inflow): a front-local redistribution; whatever cannot be taken
     back stays as a deficit of j. Every change is made at both ends of an edge, so the
-    total inflow is unchanged to round-off (resin is conserved); open control volumes
-    with a non-negative net inflow are not touched, so where the FE flux is admissible
-    the result is unchanged. Edges with A_ij < 0 are left alone: an outflow there means
+    total inflow is unchanged to round-off (resin is conserved). When no open control
+    volume has a negative net inflow nothing changes, so where the FE flux is admissible
+    the result is the unlimited one. Edges with A_ij < 0 are left alone: an outflow there means
     p_j < 0 (cavitation), a genuine error reported upstream.
 
     Parameters
