@@ -190,3 +190,16 @@ def test_checkpoint_restart_gives_the_same_result(scene_file, tmp_path):
     for k in full.fields:
         assert np.array_equal(full.fields[k], res.fields[k]), k
     assert res.summary["coupling_steps"] == full.summary["coupling_steps"]
+
+
+def test_bad_scene_writes_nothing(tmp_path):
+    import tomllib
+
+    from wcm_core import SceneError
+
+    s = tomllib.loads(SCENE)
+    s["output"]["probes"][0]["fields"] = ["pressure"]
+    out = tmp_path / "out"
+    with pytest.raises(SceneError, match="field 'pressure' is not provided"):
+        Simulation(s, out_dir=str(out))
+    assert not out.exists()

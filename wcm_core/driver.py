@@ -171,8 +171,6 @@ class Simulation:
         self.scheme = coupling_schemes.get(cp["scheme"])(cp, self.submodels, self.registry)
         self.scheme.out_dir = out_dir
         self.scheme.mesh = self.mesh
-        if out_dir is not None:
-            os.makedirs(out_dir, exist_ok=True)
         self.scheme.setup()
         self.registry.check()
         self.time = self.scene["time"]

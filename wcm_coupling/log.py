@@ -14,13 +14,14 @@ class CouplingLog:
     def __init__(self, out_dir):
         self.rows = []
         self._fh = None
-        if out_dir is not None:
-            self._fh = open(os.path.join(out_dir, "coupling.csv"), "w")
-            self._fh.write(",".join(COLUMNS) + "\n")
-            self._fh.flush()
+        # opened at the first row: a scene rejected during set-up writes nothing
+        self._path = None if out_dir is None else os.path.join(out_dir, "coupling.csv")
 
     def append(self, **row):
         self.rows.append(row)
+        if self._fh is None and self._path is not None:
+            self._fh = open(self._path, "w")
+            self._fh.write(",".join(COLUMNS) + "\n")
         if self._fh is not None:
             self._fh.write(",".join(_fmt(row.get(c)) for c in COLUMNS) + "\n")
             self._fh.flush()
