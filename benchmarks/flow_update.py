@@ -50,7 +50,7 @@ def moved(mesh, k, n_updates=50):
 class Stand:
     """A flow submodel on a registry whose geometry this script publishes (as forming)."""
 
-    def __init__(self, mesh, law=None, strength="symmetric", degree=1):
+    def __init__(self, mesh, law=None, strength="auto", degree=0):
         self.mesh = mesh
         self.v0 = mesh.volumes()
         reg = FieldRegistry(mesh.n_nodes, mesh.n_elements)
@@ -73,6 +73,12 @@ class Stand:
         self.model = FlowSubmodel(validate(FlowSubmodel.schema, flow), None)
         self.model.setup(reg, mesh)
         self.t = 0.0
+        solve = self.model.solver.solve
+
+        def keep(A, b, x0=None, free=None):   # the last system, for the direct comparison
+            self.last_system = (A, b)
+            return solve(A, b, x0, free)
+        self.model.solver.solve = keep
 
     def publish(self, x):
         self.reg.publish("coordinates", x, "bench")
@@ -222,7 +228,9 @@ def scaling(sizes, n_updates=6, degree=1):
 
 def anisotropy(sizes):
     """CG iterations (fresh hierarchy, from zero) for anisotropic K and thin elements."""
-    print("\n# anisotropy and thin elements: CG iterations to rtol 1e-8 (fresh hierarchy)")
+    print("\n# anisotropy and thin elements: CG iterations to rtol 1e-8 or the round-off floor "
+          "(fresh hierarchy; auto: +N = discarded symmetric probe; floor = relative residual "
+          "of the direct solution)")
     cases = {
         "source law, 90°, aspect 2": (None, 1),
         "K1/K3=1e3 (K3 through), aspect 10": ({"law": "constant", "K1": 1e-3, "K2": 1e-4,
@@ -231,8 +239,8 @@ def anisotropy(sizes):
                                                         "K3": 1e-3}, 10),
         "isotropic, aspect 10": ({"law": "constant", "K1": 1e-5}, 10),
     }
-    print(f"{'case':45s} {'nodes':>7} {'symmetric':>10} {'evolution':>10} "
-          f"{'setup sym/evo (s)':>18}")
+    print(f"{'case':45s} {'nodes':>7} {'symmetric':>10} {'evolution':>10} {'auto':>8} "
+          f"{'setup sym/evo/auto (s)':>23} {'residual':>9} {'direct':>9}")
     for name in sizes:
         nx, ny, nz = SIZES[name]
         for label, (law, ar) in cases.items():
@@ -243,17 +251,31 @@ def anisotropy(sizes):
                 h = 100.0 / nx
                 mesh = stack_mesh((100.0, 10.0), (nx, ny), [h * nz / ar], angles=0.0,
                                   elements_through=nz)
-            out = []
-            for strength in ("symmetric", "evolution"):
+            out, rel = [], float("nan")
+            for strength in ("symmetric", "evolution", "auto"):
                 try:
                     stand = Stand(mesh, law, strength)
-                    stand.model.solver.params = {**stand.model.solver.params, "maxiter": 300}
+                    solver = stand.model.solver
+                    solver.params = {**solver.params, "maxiter": 300}
                     _, tm, it = stand.update(moved(mesh, 1))
-                    out.append((str(it), tm["amg_setup"]))
+                    d = solver.stats["discarded_iterations"]
+                    out.append((f"{it}+{d}" if d else str(it), tm["amg_setup"]))
+                    rel = solver.stats["residual"]
                 except Exception as exc:   # report, do not hide
                     out.append((f"fail({type(exc).__name__})", float("nan")))
+            floor = direct_residual(stand)
             print(f"{label:45s} {mesh.n_nodes:7d} {out[0][0]:>10} {out[1][0]:>10} "
-                  f"{out[0][1]:8.3f}/{out[1][1]:.3f}")
+                  f"{out[2][0]:>8} {out[0][1]:7.3f}/{out[1][1]:.3f}/{out[2][1]:.3f} "
+                  f"{rel:9.2e} {floor:9.2e}")
+
+
+def direct_residual(stand):
+    """Relative residual of the sparse direct solution of the stand's last system."""
+    import scipy.sparse.linalg as spla
+
+    A, b = stand.last_system
+    x = spla.spsolve(A.tocsc(), b)
+    return float(np.linalg.norm(b - A @ x) / np.linalg.norm(b))
 
 
 if __name__ == "__main__":
@@ -265,7 +287,8 @@ if __name__ == "__main__":
     ap.add_argument("--sizes", default="5k,40k,300k,600k",
                     help="comma-separated subset of " + ",".join(SIZES))
     ap.add_argument("--aniso-sizes", default="5k,40k")
-    ap.add_argument("--degrees", default="1,2", help="prolongator degrees of the scaling table")
+    ap.add_argument("--degrees", default="0,1,2",
+                    help="prolongator degrees of the scaling table (0: auto)")
     ap.add_argument("--skip-main", action="store_true")
     a = ap.parse_args()
     import numba

@@ -72,12 +72,25 @@ def vcycle(ml, b, lvl=0):
     return x
 
 
+#: a true residual below FLOOR · eps · ‖|A| |x|‖ is round-off: no double-precision x does
+#: better (measured: the sparse direct solution of K3/K1 = 1e3 on aspect-10 elements sits at
+#: 0.35 × eps‖|A||x|‖ = 1.1e-7 ‖b‖ on 5.5k nodes, 5.9e-7 ‖b‖ on 38k nodes)
+FLOOR = 2.0
+
+
+def roundoff_floor(A, x):
+    """‖b - A x‖ that rounding of x and of the mat-vec alone produces: FLOOR·eps·‖|A| |x|‖."""
+    return FLOOR * np.finfo(float).eps * float(np.linalg.norm(abs(A) @ np.abs(x)))
+
+
 def pcg(A, b, x0, ml, rtol, maxiter):
     """CG preconditioned by one V-cycle of ``ml``; stops at ‖r‖ ≤ rtol ‖b‖.
 
     Convergence is checked on the true residual b - A x: when the recurrence says
     converged but the true residual does not (rounding in ill-conditioned systems), CG
-    restarts from the current iterate with the true residual.
+    restarts from the current iterate with the true residual, unless that residual is
+    already at the round-off floor (:func:`roundoff_floor`: strong anisotropy on thin
+    elements puts it above rtol ‖b‖ for any x in double precision); then it stops there.
 
     Returns
     -------
@@ -113,4 +126,6 @@ def pcg(A, b, x0, ml, rtol, maxiter):
             rz = rz_new
         r = b - A @ x               # true residual: accept, or restart from here
         res[-1] = np.sqrt(dot(r, r))
+        if res[-1] > rtol * nb and res[-1] <= roundoff_floor(A, x):
+            return x, 0, res
     return x, (0 if res[-1] <= rtol * nb else it), res

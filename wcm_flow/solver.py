@@ -33,18 +33,32 @@ from . import krylov
 PRE = ("gauss_seidel", {"sweep": "symmetric"})
 POST = ("gauss_seidel", {"sweep": "symmetric"})
 
+#: strength = "auto": CG iterations allowed on a fresh symmetric-strength hierarchy before
+#: the solver switches to evolution strength (symmetric needs 13-25 where it works, 18-33
+#: on the benchmark meshes up to 300k nodes; on K3/K1 = 1e3, aspect 10 it does not converge)
+AUTO_PROBE = 30
+
+#: prolongator_degree = 0: degree 2 above this many unknowns (source law, 90°, first solve
+#: from zero: 33 → 22 CG iterations on 300k nodes; on 38k nodes 25 → 22 but ~+20 % per
+#: update, so degree 1 there)
+AUTO_DEGREE2 = 100_000
+
 SCHEMA = Section({
     "kind": Choice(("amg", "direct"), "amg", "Pressure solver: pyamg smoothed-aggregation "
                    "preconditioned CG, or a sparse direct solve (small problems, tests)."),
     "rtol": Float(1e-8, "CG tolerance on the residual, relative to the right-hand side.", "1",
                   gt=0, lt=1),
     "maxiter": Int(200, "Maximal CG iterations per solve.", ge=1),
-    "strength": Choice(("symmetric", "evolution"), "symmetric", "AMG strength of connection; "
-                       "\"evolution\" follows strong anisotropy and thin elements."),
+    "strength": Choice(("auto", "symmetric", "evolution"), "auto", "AMG strength of "
+                       "connection; \"evolution\" follows strong anisotropy and thin elements "
+                       "(slower setup); \"auto\" starts with \"symmetric\" and switches to "
+                       "\"evolution\" for the rest of the run when CG on a fresh symmetric "
+                       "hierarchy needs more than 30 iterations."),
     "theta": Float(0.0, "Threshold of the symmetric strength of connection.", "1", ge=0, lt=1),
-    "prolongator_degree": Int(1, "Jacobi steps smoothing the AMG tentative prolongator; 2 "
+    "prolongator_degree": Int(0, "Jacobi steps smoothing the AMG tentative prolongator; 2 "
                               "gives fewer CG iterations on large meshes (denser coarse levels, "
-                              "slower setup).", ge=1, le=3),
+                              "slower setup); 0 (auto): 2 above 100,000 unknowns, else 1.",
+                              ge=0, le=3),
     "rebuild_factor": Float(1.5, "Rebuild the AMG hierarchy when a solve needs more than "
                             "this factor times the iterations right after the last rebuild.",
                             "1", ge=1),
@@ -120,8 +134,9 @@ class AMGSolver:
         self.params = params
         self.ml = None
         self.base_iterations = None
+        self.strength = "symmetric" if params["strength"] == "auto" else params["strength"]
         self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0,
-                      "rebuilt": False}
+                      "rebuilt": False, "strength": self.strength, "discarded_iterations": 0}
 
     def _build(self, A):
         import pyamg
@@ -130,9 +145,10 @@ class AMGSolver:
         # evolution with the D_A projection copes with thin elements whose strong
         # through-thickness coupling the symmetric measure misreads (Q1 anisotropy puts
         # large positive off-diagonals in the matrix); it costs a slower setup
-        strength = (("symmetric", {"theta": p["theta"]}) if p["strength"] == "symmetric"
+        strength = (("symmetric", {"theta": p["theta"]}) if self.strength == "symmetric"
                     else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 2.0}))
-        smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": p["prolongator_degree"]})
+        degree = p["prolongator_degree"] or (2 if A.shape[0] > AUTO_DEGREE2 else 1)
+        smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": degree})
         t0 = time.perf_counter()
         # pyamg may compact its input in place (evolution strength): give it a copy
         self.ml = pyamg.smoothed_aggregation_solver(A.copy(), B=np.ones((A.shape[0], 1)),
@@ -144,8 +160,13 @@ class AMGSolver:
         self.stats["rebuilds"] += 1
         self.base_iterations = None
 
-    def _cg(self, A, b, x0):
-        return krylov.pcg(A, b, x0, self.ml, self.params["rtol"], self.params["maxiter"])
+    def _cg(self, A, b, x0, maxiter=None):
+        return krylov.pcg(A, b, x0, self.ml, self.params["rtol"],
+                          maxiter or self.params["maxiter"])
+
+    def _probing(self):
+        """True while ``strength = "auto"`` still runs on the symmetric measure."""
+        return self.params["strength"] == "auto" and self.strength == "symmetric"
 
     def solve(self, A, b, x0=None, free=None):
         """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``.
@@ -156,7 +177,8 @@ class AMGSolver:
         self.stats["rebuilt"] = False
         nb = np.linalg.norm(b)
         if nb == 0.0:
-            self.stats.update(iterations=0, residual=0.0, solve_time=0.0)
+            self.stats.update(iterations=0, residual=0.0, solve_time=0.0,
+                              discarded_iterations=0)
             return np.zeros_like(b)
         if self.ml is not None and len(self.ml.levels) == 1:
             self.ml = None  # a one-level hierarchy is a direct coarse solve: nothing to reuse
@@ -173,8 +195,15 @@ class AMGSolver:
             change_smoothers(self.ml, PRE, POST)
             self.stats["setup_time"] += time.perf_counter() - t0
         t0 = time.perf_counter()
-        x, info, res = self._cg(A, b, x0)
-        if info != 0 and not fresh:  # stale hierarchy: rebuild and retry once
+        discarded = 0
+        probe = fresh and self._probing()
+        x, info, res = self._cg(A, b, x0, min(AUTO_PROBE, self.params["maxiter"])
+                                if probe else None)
+        if info != 0 and (not fresh or probe):  # stale hierarchy: rebuild and retry once
+            discarded = len(res) - 1
+            if probe:   # symmetric strength misreads this matrix: evolution from now on
+                self.strength = self.stats["strength"] = "evolution"
+                x0 = x  # CG lowered the energy norm of the error: keep its iterate
             t1 = time.perf_counter()
             self._build(A)
             t0 += time.perf_counter() - t1     # the rebuild counts as setup, not solve
@@ -183,8 +212,11 @@ class AMGSolver:
         self.stats["solve_time"] = time.perf_counter() - t0
         n_it = len(res) - 1      # one entry per CG iteration after the start
         rel = float(np.linalg.norm(b - A @ x) / nb)
-        self.stats.update(iterations=n_it, residual=rel)
-        if info != 0 or not np.all(np.isfinite(x)) or rel > 10 * self.params["rtol"]:
+        # iterations: of the solve that gave x; discarded_iterations: of a failed first try
+        # (stale hierarchy, or the symmetric probe of strength = "auto")
+        self.stats.update(iterations=n_it, residual=rel, discarded_iterations=discarded)
+        if info != 0 or not np.all(np.isfinite(x)) or (
+                rel > 10 * self.params["rtol"] and rel * nb > 10 * krylov.roundoff_floor(A, x)):
             raise RunError(
                 f"flow: AMG-CG did not converge to rtol {self.params['rtol']:g} "
                 f"(relative residual {rel:.3g} after {n_it} iterations, maxiter "
