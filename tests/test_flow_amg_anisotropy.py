@@ -54,12 +54,18 @@ def test_strong_k3_on_thin_elements():
         assert 0 < amg.stats["iterations"] <= 30
         # auto: the symmetric probe (30 iterations) was thrown away, its iterate kept
         assert amg.stats["discarded_iterations"] == (30 if strength == "auto" else 0)
-    assert amg.stats["residual"] <= max(1e-8, 1.5 * floor)
-    np.testing.assert_allclose(x, x_dir, rtol=0, atol=1e-6 * abs(x_dir).max())
-    # reuse on the next (slightly different) matrix, warm start: no symmetric probe again
-    x2 = amg.solve(A * 1.01, b, x0=x)
-    assert amg.stats["strength"] == "evolution" and amg.stats["iterations"] <= 30
-    np.testing.assert_allclose(x2, x_dir / 1.01, rtol=0, atol=1e-6 * abs(x_dir).max())
+        first = amg.stats["iterations"]
+        assert amg.stats["residual"] <= max(1e-8, 1.5 * floor)
+        np.testing.assert_allclose(x, x_dir, rtol=0, atol=1e-6 * abs(x_dir).max())
+        # reuse on the next (slightly different) matrix, warm start: no symmetric probe again
+        x2 = amg.solve(A * 1.01, b, x0=x)
+        assert amg.stats["strength"] == "evolution" and amg.stats["iterations"] <= 30
+        assert amg.stats["rebuilds"] == (2 if strength == "auto" else 1)
+        # the reference count of the rebuild rule is set by this solve, not by the one that
+        # only finished the probe's iterate (a few iterations: every later solve would rebuild)
+        ref = amg.stats["iterations"] if strength == "auto" else first
+        assert amg.base_iterations == max(ref, 1)
+        np.testing.assert_allclose(x2, x_dir / 1.01, rtol=0, atol=1e-6 * abs(x_dir).max())
 
 
 @pytest.mark.parametrize("k, strength", [((1e-3, 1e-4, 1e-6), "symmetric"),

@@ -195,13 +195,14 @@ class AMGSolver:
             change_smoothers(self.ml, PRE, POST)
             self.stats["setup_time"] += time.perf_counter() - t0
         t0 = time.perf_counter()
-        discarded = 0
+        discarded, switched = 0, False
         probe = fresh and self._probing()
         x, info, res = self._cg(A, b, x0, min(AUTO_PROBE, self.params["maxiter"])
                                 if probe else None)
         if info != 0 and (not fresh or probe):  # stale hierarchy: rebuild and retry once
             discarded = len(res) - 1
             if probe:   # symmetric strength misreads this matrix: evolution from now on
+                switched = True
                 self.strength = self.stats["strength"] = "evolution"
                 x0 = x  # CG lowered the energy norm of the error: keep its iterate
             t1 = time.perf_counter()
@@ -224,7 +225,10 @@ class AMGSolver:
                 f"elements or strong anisotropy)",
                 {"solver": "amg", "residuals": [float(r / nb) for r in res]})
         if self.base_iterations is None:
-            self.base_iterations = max(n_it, 1)
+            # after the auto switch the solve only finished the probe's iterate: the next
+            # solve sets the reference count (else every later solve would trigger a rebuild)
+            if not switched:
+                self.base_iterations = max(n_it, 1)
         elif n_it > self.params["rebuild_factor"] * self.base_iterations:
             self.ml = None  # rebuild before the next solve
         return x
