@@ -36,6 +36,10 @@ def main():
         scene["scene"]["name"] = f"strip_tau{tau:g}"
         for tool in scene["tools"]:
             tool["friction"]["tau_max"] = tau
+        # sticking plates (τ_max = 1e-3) make the start of the motion stiff: the first
+        # 0.05 s step does not converge in 30 (or 100) sub-iterations, 0.01 s steps do;
+        # the adaptive step cuts back where needed and grows again
+        scene["coupling"]["step"] = {"adaptive": True, "min": 1e-4}
         t0 = time.perf_counter()
         try:
             res = wcm_core.run(scene, out_dir=os.path.join(args.out, f"tau{tau:g}"),
