@@ -36,7 +36,7 @@ def plot_history(history, path, title=""):
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / (2.6 * nrow)))   # room for the title
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
@@ -80,7 +80,7 @@ def plot_probe(probe, path):
     for ax in axes.ravel()[n:]:
         ax.axis("off")
     fig.suptitle(f"probe {probe.name}")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.35 / (2.8 * nrow)))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
