@@ -59,7 +59,8 @@ class CouplingScheme:
         """Advance every submodel from ``t`` by ``dt``; may return a shorter step taken."""
         raise NotImplementedError
 
-    def diagnostics(self):
+    def diagnostics(self, row=None):
+        """Scalars for history.csv; ``row`` holds the submodels' columns of this step."""
         return {}
 
     def summary(self):
@@ -284,7 +285,7 @@ class Simulation:
         for m in self.submodels:
             for k, v in m.diagnostics().items():
                 row[f"{m.section}.{k}"] = v
-        for k, v in self.scheme.diagnostics().items():
+        for k, v in self.scheme.diagnostics(dict(row)).items():
             row[f"coupling.{k}"] = v
         self.history.append(row)
         self.probes.sample(self.t, self.registry, self._tol)

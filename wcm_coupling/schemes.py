@@ -70,31 +70,31 @@ class _Coupled(CouplingScheme):
         c = np.asarray(contact) > 0.0
         return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
 
-    def tool_forces(self):
+    def tool_forces(self, effective):
         """History columns: effective, fluid and total reaction of each tool (N).
 
         Same convention as the forming's ``NAME.force_*``: the force the tool exerts on
         the stack. The resin presses on the tool directly, so its part is −∮ p n da over
         the faces the tool presses on (n outward from the stack); the effective part is
-        the skeleton's contact force (``forming.NAME.force_*``); the total is their sum.
+        the skeleton's contact force (``forming.NAME.force_*``, passed in ``effective``
+        from the history row the driver already collected); the total is their sum.
         """
         reg = self.registry
         p, x = reg.get("pressure"), reg.get("coordinates")
         if p is None or x is None or not self.tool_faces:
             return {}
-        effective = self.solid.diagnostics()
         out = {}
         for name, faces in self.contact_faces().items():
             f = -face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
             for i, c in enumerate("xyz"):
                 out[f"{name}.fluid_force_{c}"] = float(f[i])
-                eff = effective.get(f"{name}.force_{c}")
+                eff = effective.get(f"{self.solid.section}.{name}.force_{c}")
                 if eff is not None:
                     out[f"{name}.total_force_{c}"] = float(eff) + float(f[i])
         return out
 
-    def diagnostics(self):
-        return self.tool_forces()
+    def diagnostics(self, row=None):
+        return self.tool_forces(row or {})
 
     def _publish_split(self):
         reg = self.registry
@@ -385,8 +385,8 @@ class StrongCoupling(_Coupled):
              "iteration": k, "residuals_abs": [a for a, _ in history],
              "residuals_rel": [b for _, b in history]})
 
-    def diagnostics(self):
-        return {**self._last, **self.tool_forces()}
+    def diagnostics(self, row=None):
+        return {**self._last, **self.tool_forces(row or {})}
 
     def summary(self):
         s = dict(self.stats)
@@ -409,4 +409,4 @@ class StrongCoupling(_Coupled):
         self.log.close()
 
 
-__all__ = ["StrongCoupling", "WeakCoupling", "face_pressure_force"]
+__all__ = ["StrongCoupling", "WeakCoupling"]

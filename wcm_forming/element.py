@@ -386,22 +386,8 @@ def element_forces(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem
                       rho, fe, sig, omega2, ehg, kdir, jac, work)
 
 
-@njit(parallel=True, cache=True)
-def gather(fe, node_ptr, node_ent, out):
-    """Nodal sum out[n] = Σ fe over the (element, corner) entries of node n (no races)."""
-    flat = fe.reshape(-1, 3)
-    for n in prange(out.shape[0]):
-        s0 = s1 = s2 = 0.0
-        for j in range(node_ptr[n], node_ptr[n + 1]):
-            i = node_ent[j]
-            s0 += flat[i, 0]
-            s1 += flat[i, 1]
-            s2 += flat[i, 2]
-        out[n, 0], out[n, 1], out[n, 2] = s0, s1, s2
-
-
 def node_element_map(cells, n_nodes):
-    """CSR map node -> flat (element·8 + corner) entries, for :func:`gather`."""
+    """CSR map node -> flat (element·8 + corner) entries: the nodal gather of fe."""
     flat = cells.ravel()
     order = np.argsort(flat, kind="stable")
     counts = np.bincount(flat, minlength=n_nodes)
