@@ -199,6 +199,49 @@ def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def material_point(k, phi0e, J, caa, cpp, cnn, cap, can, cpn, mem_kind, mem_row, comp_kind,
+                   comp_row, tab_ptr, tab_x, tab_y, tab_m):
+    """Second Piola–Kirchhoff stress S̃ (material frame) of material k at C̃ and the
+    tangents of the step bound, as a 15-tuple (S11, S22, S33, S12, S13, S23; nominal
+    tangents k1, k2, k3; couplings q12, q13, q23; shear tangents t12, t13, t23).
+
+    Shared by the explicit element (:func:`element_point`) and the implicit tangent
+    (:mod:`wcm_forming.stiffness`), so both integrators see the same material.
+    """
+    (s11, s22, s33, s12, s13, s23, d11, d22, d33, c12, c13, c23, t12, t13,
+     t23) = membrane_stress(mem_kind[k], mem_row, k, 0.5 * (caa - 1.0), 0.5 * (cpp - 1.0),
+                            0.5 * (cnn - 1.0), 0.5 * cap, 0.5 * can, 0.5 * cpn)
+    # nominal tangents per material direction: S_ii + λ_i² ∂S_ii/∂E_ii
+    k1 = max(s11, 0.0) + caa * d11
+    k2 = max(s22, 0.0) + cpp * d22
+    k3 = max(s33, 0.0) + cnn * d33
+    # couplings λ_i λ_j |∂S_ii/∂E_jj|, with λ_i λ_j ≤ (λ_i² + λ_j²)/2 (no square roots)
+    q12 = 0.5 * (caa + cpp) * c12
+    q13 = 0.5 * (caa + cnn) * c13
+    q23 = 0.5 * (cpp + cnn) * c23
+    # compaction on the thickness stretch λ3 = 1/sqrt(n0·C⁻¹·n0) = 1/sqrt(C̃⁻¹_33)
+    ck = comp_kind[k]
+    if ck != 0:
+        detc = J * J
+        m0 = (cap * cpn - can * cpp) / detc         # C̃⁻¹ e3 (cofactor column 3)
+        m1 = (cap * can - caa * cpn) / detc
+        m2 = (caa * cpp - cap * cap) / detc
+        lam3 = 1.0 / math.sqrt(m2)
+        phi = phi0e / lam3
+        pc, dpc = compaction_pressure(ck, comp_row, k, tab_x, tab_y, tab_m, tab_ptr[k],
+                                      tab_ptr[k + 1], phi)
+        sc = -pc * lam3 ** 3     # S_c = −p λ3³ m⊗m
+        s11 += sc * m0 * m0
+        s22 += sc * m1 * m1
+        s33 += sc * m2 * m2
+        s12 += sc * m0 * m1
+        s13 += sc * m0 * m2
+        s23 += sc * m1 * m2
+        k3 += abs(dpc) * phi / lam3        # |d(−p)/dλ3| = p'(φ) φ0/λ3²
+    return (s11, s22, s33, s12, s13, s23, k1, k2, k3, q12, q13, q23, t12, t13, t23)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _hourglass_mode(w, e, m, kh1, kh2, kh3, h0, h1, h2, a0, a1, a2, p0, p1, p2, n0, n1, n2):
     """One hourglass mode: amplitudes q_i = H·d_i, incremental Q_i += k_i Δq_i (state in
     w[e, 15+3m:18+3m] and w[e, 27+3m:30+3m]); returns Σ_i Q_i d_i and the work."""
@@ -259,36 +302,9 @@ def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, m
     can = f00 * f02 + f10 * f12 + f20 * f22
     cpn = f01 * f02 + f11 * f12 + f21 * f22
     k = mat[e]
-    (s11, s22, s33, s12, s13, s23, d11, d22, d33, c12, c13, c23, t12, t13,
-     t23) = membrane_stress(mem_kind[k], mem_row, k, 0.5 * (caa - 1.0), 0.5 * (cpp - 1.0),
-                            0.5 * (cnn - 1.0), 0.5 * cap, 0.5 * can, 0.5 * cpn)
-    # nominal tangents per material direction: S_ii + λ_i² ∂S_ii/∂E_ii
-    k1 = max(s11, 0.0) + caa * d11
-    k2 = max(s22, 0.0) + cpp * d22
-    k3 = max(s33, 0.0) + cnn * d33
-    # couplings λ_i λ_j |∂S_ii/∂E_jj|, with λ_i λ_j ≤ (λ_i² + λ_j²)/2 (no square roots)
-    q12 = 0.5 * (caa + cpp) * c12
-    q13 = 0.5 * (caa + cnn) * c13
-    q23 = 0.5 * (cpp + cnn) * c23
-    # compaction on the thickness stretch λ3 = 1/sqrt(n0·C⁻¹·n0) = 1/sqrt(C̃⁻¹_33)
-    ck = comp_kind[k]
-    if ck != 0:
-        detc = J * J
-        m0 = (cap * cpn - can * cpp) / detc         # C̃⁻¹ e3 (cofactor column 3)
-        m1 = (cap * can - caa * cpn) / detc
-        m2 = (caa * cpp - cap * cap) / detc
-        lam3 = 1.0 / math.sqrt(m2)
-        phi = phi0[e] / lam3
-        pc, dpc = compaction_pressure(ck, comp_row, k, tab_x, tab_y, tab_m, tab_ptr[k],
-                                      tab_ptr[k + 1], phi)
-        sc = -pc * lam3 ** 3     # S_c = −p λ3³ m⊗m
-        s11 += sc * m0 * m0
-        s22 += sc * m1 * m1
-        s33 += sc * m2 * m2
-        s12 += sc * m0 * m1
-        s13 += sc * m0 * m2
-        s23 += sc * m1 * m2
-        k3 += abs(dpc) * phi / lam3        # |d(−p)/dλ3| = p'(φ) φ0/λ3²
+    (s11, s22, s33, s12, s13, s23, k1, k2, k3, q12, q13, q23, t12, t13,
+     t23) = material_point(k, phi0[e], J, caa, cpp, cnn, cap, can, cpn, mem_kind, mem_row,
+                           comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m)
     # P̃ = F̃ S̃
     P00 = f00 * s11 + f01 * s12 + f02 * s13
     P01 = f00 * s12 + f01 * s22 + f02 * s23

@@ -31,6 +31,7 @@ from . import explicit as ex
 from .compaction import KitExponential, make_compaction_law
 from .contact import HistoryTable, face_normal, make_friction, nodal_areas
 from .element import GAUSS_DN, GAUSS_N, element_geometry, gauss_volumes, node_element_map
+from .implicit import QuasiStatic
 from .materials import N_PARAMS as N_MEM
 from .materials import make_membrane_law
 
@@ -119,7 +120,37 @@ BOUNDARY = Section({
 }, "A boundary condition.", check=_boundary_check)
 
 SCHEMA = Section({
-    "integrator": Choice(("explicit",), "explicit", "Time integrator (implicit comes later)."),
+    "integrator": Choice(("explicit", "implicit"), "explicit", "Time integrator: "
+                         "\"explicit\" central differences (sub-cycling inside each "
+                         "coupling step) or \"implicit\" quasi-static Newton (load steps "
+                         "set by accuracy; no inertia, damping or mass scaling)."),
+    "implicit": Section({
+        "rtol": Float(1e-8, "Newton converges when |r| ≤ rtol·F + atol on the free "
+                      "components, F = |f_int| + |f_contact| + |f_ext| + |reactions|.",
+                      "1", gt=0),
+        "atol": Float(1e-10, "Absolute part of the Newton tolerance.", "N", ge=0),
+        "max_iterations": Int(25, "Newton iterations per load step before a cut-back.",
+                              ge=1),
+        "line_search": Int(8, "Largest number of step halvings of the backtracking line "
+                           "search.", ge=0),
+        "solver": Choice(("auto", "direct", "amg"), "auto", "Newton correction: sparse "
+                         "direct (SuperLU), AMG-preconditioned GMRES (pyamg smoothed "
+                         "aggregation), or direct up to direct_max_dofs unknowns."),
+        "direct_max_dofs": Int(60000, "Largest system solved directly with solver = "
+                               "\"auto\".", ge=1),
+        "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-GMRES solve.", "1", gt=0),
+        "step": Section({
+            "initial": Float(None, "First load step (default: the coupling step).", "s",
+                             gt=0),
+            "min": Float(1e-8, "Smallest load step; a Newton failure below it stops the "
+                         "run.", "s", gt=0),
+            "growth": Float(1.5, "Growth of the load step after easy convergence.", gt=1),
+            "target_iterations": Int(6, "The load step grows after at most this many "
+                                     "Newton iterations.", ge=1),
+            "cutback": Float(0.25, "Cut-back factor when Newton fails (the load step is "
+                             "repeated).", gt=0, lt=1),
+        }, "Adaptive load steps inside a coupling step."),
+    }, "Implicit quasi-static integrator (integrator = \"implicit\")."),
     "safety_factor": Float(0.8, "Fraction of the computed stable step used (> 1 only to "
                            "demonstrate instability).", "1", gt=0, le=2),
     "time_step": Float(None, "Fixed explicit step instead of the stable limit "
@@ -258,6 +289,13 @@ class FormingSubmodel(Submodel):
                                        f"(penetration {-gap.min():.4g} mm at node "
                                        f"{int(np.argmin(gap))}); place its plane on or "
                                        f"outside the stack surface"))
+        if self.params["integrator"] == "implicit":
+            for i, tool in enumerate(self.tools):
+                if tool["force"] is not None:
+                    problems.append((f"tools[{i}].force", "a force-controlled tool needs "
+                                     "forming.integrator = \"explicit\" (its rigid-body "
+                                     "motion is not an unknown of the quasi-static solve); "
+                                     "prescribe its velocity or displacement"))
         names = [t["name"] for t in self.tools]
         for name in {n for n in names if names.count(n) > 1}:
             problems.append(("tools", f"tool name '{name}' is used twice"))
@@ -414,6 +452,8 @@ class FormingSubmodel(Submodel):
         self._forces(0.0)
         self.volumes_prev = self._nodal_volumes(self.x)
         self.volume_rate = np.zeros(nn)
+        self.implicit = (QuasiStatic(self, p["implicit"]) if p["integrator"] == "implicit"
+                         else None)
         self._publish()
 
     def _declare(self, reg):
@@ -660,6 +700,9 @@ class FormingSubmodel(Submodel):
         self._update_hourglass()
         self._update_penalty(t, t + dt)
         self._forces(t)           # forces and step bounds with the updated stiffnesses
+        if self.implicit is not None:
+            self._advance_implicit(t, dt)
+            return
         self._update_mass_scaling()
         self.fext = self._external()
         p = self.params
@@ -699,6 +742,18 @@ class FormingSubmodel(Submodel):
                            "coupling step", diag)
         self.t = t + dt
         self.n_steps_total += nsteps
+        self._end_step(dt)
+
+    def _advance_implicit(self, t, dt):
+        """Quasi-static load steps (:class:`wcm_forming.implicit.QuasiStatic`)."""
+        # the implicit contact uses the penalty at the step end throughout the step
+        self.ct[6][:] = self.ct[11]
+        self.implicit.advance(t, dt, self._external())
+        self.jac_check()
+        self.t = t + dt
+        self._end_step(dt)
+
+    def _end_step(self, dt):
         vols = self._nodal_volumes(self.x)
         self.volume_rate = (vols - self.volumes_prev) / dt
         self.volumes_prev = vols
@@ -766,9 +821,12 @@ class FormingSubmodel(Submodel):
                 self.volume_rate]
 
     def snapshot(self):
-        return {"t": self.t, "arrays": [a.copy() for a in self._state_arrays()],
-                "n_steps_total": self.n_steps_total, "added_mass": self.added_mass,
-                "m_phys": self.m_phys.copy()}
+        s = {"t": self.t, "arrays": [a.copy() for a in self._state_arrays()],
+             "n_steps_total": self.n_steps_total, "added_mass": self.added_mass,
+             "m_phys": self.m_phys.copy()}
+        if self.implicit is not None:
+            s["implicit"] = self.implicit.snapshot()
+        return s
 
     def restore(self, state):
         self.t = state["t"]
@@ -776,6 +834,8 @@ class FormingSubmodel(Submodel):
             a[...] = b
         self.n_steps_total = state["n_steps_total"]
         self.added_mass = state["added_mass"]
+        if self.implicit is not None:
+            self.implicit.restore(state["implicit"])
         self._nodal_volumes(self.x)
         self._publish()
 
@@ -798,9 +858,16 @@ class FormingSubmodel(Submodel):
         bal, rel = self.energy_balance_error()
         d["energy_balance"] = bal
         d["dt"] = self.st[ex.S_DT]
-        d["dt_stable"] = self.st[ex.S_DT_CRIT]
-        d["explicit_steps"] = float(self.st[ex.S_STEPS])
-        d["added_mass"] = self.added_mass
+        if self.implicit is None:
+            d["dt_stable"] = self.st[ex.S_DT_CRIT]
+            d["explicit_steps"] = float(self.st[ex.S_STEPS])
+            d["added_mass"] = self.added_mass
+        else:
+            s = self.implicit.step_stats
+            d["newton_iterations"] = float(s["newton_iterations"])
+            d["newton_residual"] = float(s["residual"])
+            d["load_steps"] = float(s["load_steps"])
+            d["cutbacks"] = float(s["cutbacks"])
         # fiber volume over current volume: the mean φ the compaction law sees
         d["fiber_volume_content_mean"] = float(
             (self.phi0 * self.vol0).sum() / self.vol_e.sum())
@@ -818,6 +885,21 @@ class FormingSubmodel(Submodel):
         e = self.energies()
         bal, rel = self.energy_balance_error()
         ke, ie = e["kinetic"], e["internal"]
+        if self.implicit is not None:
+            return {
+                "integrator": "implicit",
+                "element": "hex8, one-point integration, Flanagan-Belytschko hourglass "
+                           "control",
+                **self.implicit.summary(),
+                "dt_min": float(self.st[ex.S_DT_MIN]) if np.isfinite(self.st[ex.S_DT_MIN])
+                else None,
+                "dt_max": float(self.st[ex.S_DT_MAX]),
+                "energies": e,
+                "energy_balance_error": bal,
+                "energy_balance_error_relative": rel,
+                "tool_preload_penetration": {t["name"]: float(self.preload[T])
+                                             for T, t in enumerate(self.tools)},
+            }
         return {
             "integrator": "explicit",
             "element": "hex8, one-point integration, Flanagan-Belytschko hourglass control",

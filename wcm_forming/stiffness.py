@@ -1,0 +1,150 @@
+"""Tangent stiffness of the forming element for the implicit integrator.
+
+The element force is f_a = V0 P̃(F̃) B̃_a + f_a^hg with F̃ = Σ_b x_b ⊗ B̃_b linear in the
+nodal positions (:mod:`wcm_forming.element`), so its exact Jacobian is
+
+    ∂f_ai/∂x_bj = V0 Σ_JL B̃_aJ (∂P̃_iJ/∂F̃_jL) B̃_bL + Σ_m γ_ma γ_mb Σ_d k_d d_i d_j,
+
+the second term being the hourglass springs (stiffness k_d frozen over a coupling step,
+directions d the reference material axes). ∂P̃/∂F̃ (9 × 9, material and geometric part
+together) is taken by central differences of the shared material point
+(:func:`wcm_forming.element.material_point`) with a step of 1e-7·max(1, |F̃|):
+18 material evaluations per element, truncation ~1e-14 relative for the smooth laws,
+round-off ~1e-9 relative; the Newton iteration then converges quadratically to that
+level. At a kink of a law (udncf fibers at zero strain, where the tension and
+compression moduli differ) the central difference averages both branches.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit, prange
+
+from .element import material_point
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _pk1(k, phi0e, f, mem_kind, mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m,
+         out):
+    """P̃ = F̃ S̃(C̃) into out (9,), row-major (i, J); F̃ given row-major in f (9,)."""
+    f00, f01, f02, f10, f11, f12, f20, f21, f22 = f[0], f[1], f[2], f[3], f[4], f[5], f[6], \
+        f[7], f[8]
+    J = (f00 * (f11 * f22 - f12 * f21) + f01 * (f12 * f20 - f10 * f22)
+         + f02 * (f10 * f21 - f11 * f20))
+    caa = f00 * f00 + f10 * f10 + f20 * f20
+    cpp = f01 * f01 + f11 * f11 + f21 * f21
+    cnn = f02 * f02 + f12 * f12 + f22 * f22
+    cap = f00 * f01 + f10 * f11 + f20 * f21
+    can = f00 * f02 + f10 * f12 + f20 * f22
+    cpn = f01 * f02 + f11 * f12 + f21 * f22
+    r = material_point(k, phi0e, J, caa, cpp, cnn, cap, can, cpn, mem_kind, mem_row,
+                       comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m)
+    s11, s22, s33, s12, s13, s23 = r[0], r[1], r[2], r[3], r[4], r[5]
+    for i in range(3):
+        a, b, c = f[3 * i], f[3 * i + 1], f[3 * i + 2]
+        out[3 * i] = a * s11 + b * s12 + c * s13
+        out[3 * i + 1] = a * s12 + b * s22 + c * s23
+        out[3 * i + 2] = a * s13 + b * s23 + c * s33
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def element_stiffness(x, cells, bmat, vol, gamma, frames, mat, phi0, mem_kind, mem_row,
+                      comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, work, ke):
+    """Element tangents ke (m, 24, 24), rows/columns (node a, component i) → 3a + i.
+
+    ``work[:, 39:42]`` holds the frozen hourglass stiffnesses k_d (see
+    :func:`wcm_forming.element.element_point`).
+    """
+    for e in prange(cells.shape[0]):
+        f = np.zeros(9)
+        for a in range(8):
+            n = cells[e, a]
+            for i in range(3):
+                for J in range(3):
+                    f[3 * i + J] += x[n, i] * bmat[e, a, J]
+        k = mat[e]
+        scale = 0.0
+        for c in range(9):
+            scale = max(scale, abs(f[c]))
+        h = 1e-7 * max(1.0, scale)
+        dP = np.zeros((9, 9))          # dP[iJ, jL]
+        pp = np.zeros(9)
+        pm = np.zeros(9)
+        for c in range(9):
+            fc = f[c]
+            f[c] = fc + h
+            _pk1(k, phi0[e], f, mem_kind, mem_row, comp_kind, comp_row, tab_ptr, tab_x,
+                 tab_y, tab_m, pp)
+            f[c] = fc - h
+            _pk1(k, phi0[e], f, mem_kind, mem_row, comp_kind, comp_row, tab_ptr, tab_x,
+                 tab_y, tab_m, pm)
+            f[c] = fc
+            for r in range(9):
+                dP[r, c] = (pp[r] - pm[r]) / (2.0 * h)
+        v0 = vol[e]
+        # W[iJ, b j] = Σ_L dP[iJ, jL] B̃_bL
+        W = np.zeros((9, 24))
+        for r in range(9):
+            for b in range(8):
+                for j in range(3):
+                    s = 0.0
+                    for L in range(3):
+                        s += dP[r, 3 * j + L] * bmat[e, b, L]
+                    W[r, 3 * b + j] = s
+        for a in range(8):
+            for i in range(3):
+                for col in range(24):
+                    s = 0.0
+                    for J in range(3):
+                        s += bmat[e, a, J] * W[3 * i + J, col]
+                    ke[e, 3 * a + i, col] = v0 * s
+        if hg_coef > 0.0:
+            # Σ_d k_d d⊗d, d the reference material axes (rows of frames[e])
+            D = np.zeros((3, 3))
+            for d in range(3):
+                kd = work[e, 39 + d]
+                for i in range(3):
+                    for j in range(3):
+                        D[i, j] += kd * frames[e, d, i] * frames[e, d, j]
+            for a in range(8):
+                for b in range(8):
+                    g = 0.0
+                    for m in range(4):
+                        g += gamma[e, m, a] * gamma[e, m, b]
+                    for i in range(3):
+                        for j in range(3):
+                            ke[e, 3 * a + i, 3 * b + j] += g * D[i, j]
+
+
+class StiffnessPattern:
+    """Fixed sparsity of the global 3n × 3n tangent and the map from element entries.
+
+    ``matrix(ke)`` sums the element tangents into a CSR matrix with the sorted, fixed
+    pattern (the pattern of a hex mesh never changes; only the values do).
+    """
+
+    def __init__(self, cells, n_nodes):
+        dofs = (3 * cells[:, :, None] + np.arange(3)[None, None, :]).reshape(len(cells), 24)
+        rows = np.repeat(dofs, 24, axis=1).ravel()
+        cols = np.tile(dofs, (1, 24)).ravel()
+        n = 3 * n_nodes
+        key = rows.astype(np.int64) * n + cols
+        uniq, self.inverse = np.unique(key, return_inverse=True)
+        self.inverse = self.inverse.ravel()
+        r, c = np.divmod(uniq, n)
+        self.n = n
+        self.indptr = np.searchsorted(r, np.arange(n + 1)).astype(np.int64)
+        self.indices = c.astype(np.int64)
+        self.nnz = len(uniq)
+        # position of each node's 3 × 3 diagonal block in data (contact springs): the
+        # data are in the order of the sorted keys row·n + col
+        d = 3 * np.arange(n_nodes)[:, None, None]
+        i, j = np.arange(3)[None, :, None], np.arange(3)[None, None, :]
+        self.block = np.searchsorted(uniq, (d + i) * n + (d + j))
+
+    def data(self, ke):
+        return np.bincount(self.inverse, weights=ke.ravel(), minlength=self.nnz)
+
+    def matrix(self, data):
+        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
