@@ -70,6 +70,14 @@ class _Coupled(CouplingScheme):
         c = np.asarray(contact) > 0.0
         return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
 
+    def loaded_faces(self):
+        """Faces where the resin presses on something outside the skeleton: the tool
+        faces in contact and the immersed faces (None when there are none)."""
+        faces = [f for f in self.contact_faces().values() if len(f)]
+        if getattr(self, "immersed", None) is not None:
+            faces.append(self.immersed)
+        return np.concatenate(faces) if faces else None
+
     def tool_forces(self, effective):
         """History columns: effective, fluid and total reaction of each tool (N).
 
@@ -95,6 +103,16 @@ class _Coupled(CouplingScheme):
 
     def diagnostics(self, row=None):
         return self.tool_forces(row or {})
+
+    def _publish_stabilisation(self, factor):
+        """τ_e = factor J Jᵀ / M_e (mm²/MPa): J = dx/dξ at the element centre, so τ holds
+        (h_i/2)² = h_i²/4 along each element axis i; M_e the softest current tangent."""
+        reg = self.registry
+        x = np.asarray(reg.read("coordinates"))[self.mesh.cells]
+        J = np.einsum("mai,aj->mij", x, _DN0)
+        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
+        reg.publish("pressure_stabilisation",
+                    factor * np.einsum("mij,mkj->mik", J, J) / k[:, None, None], "coupling")
 
     def _publish_split(self):
         reg = self.registry
@@ -226,11 +244,7 @@ class StrongCoupling(_Coupled):
         skeleton; carrying the undrained load through it would let the tool penetrate).
         """
         x = np.asarray(self.registry.read("coordinates"))
-        faces = [f for f in self.contact_faces().values() if len(f)]
-        if self.immersed is not None:
-            faces.append(self.immersed)
-        loaded = np.concatenate(faces) if faces else None
-        return nodal_fluid_force(x, self.mesh.cells, p, loaded)
+        return nodal_fluid_force(x, self.mesh.cells, p, self.loaded_faces())
 
     def advance(self, t, dt):
         """One coupling step; with an adaptive step, cut back and retry on failure."""
@@ -288,16 +302,6 @@ class StrongCoupling(_Coupled):
                 factor = min(factor, max(step["cutback"], step["max_fill_change"] / moved))
             self._fill_prev = f.copy()
         self.dt_next = max(dt * factor, step["min"])
-
-    def _publish_stabilisation(self, factor):
-        """τ_e = factor J Jᵀ / M_e (mm²/MPa): J = dx/dξ at the element centre, so τ holds
-        (h_i/2)² = h_i²/4 along each element axis i; M_e the softest current tangent."""
-        reg = self.registry
-        x = np.asarray(reg.read("coordinates"))[self.mesh.cells]
-        J = np.einsum("mai,aj->mij", x, _DN0)
-        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
-        reg.publish("pressure_stabilisation",
-                    factor * np.einsum("mij,mkj->mik", J, J) / k[:, None, None], "coupling")
 
     def _publish_fixed_stress(self, p, factor):
         """S_a = factor Σ_e V_e / (8 K_e), K_e the softest current tangent of element e (a

@@ -362,6 +362,29 @@ class FlowSubmodel(Submodel):
         return np.bincount(self.mesh.cells[wet].ravel(), asm.gravity[wet].ravel(),
                            self.mesh.n_nodes)
 
+    def saturated_system(self, t, dt):
+        """The nodal balance of the step [t, t + Δt] on the registry's current geometry,
+        without the skeleton's source: ``(A, b, fixed, p_fixed)`` with
+
+            A p + s = b  on the free nodes,   p = p_fixed on ``fixed``,
+
+        A the Darcy operator (plus the pressure stabilisation when the coupling publishes
+        it), b = gravity + inlet flow (+ stabilisation of p(t)), s the skeleton's volume
+        rate ∫ N_a dv / dt. This is the system :meth:`advance` solves when the part is
+        saturated; a monolithic coupling adds s(x) and the skeleton's equilibrium.
+        """
+        geo = self._assemble()
+        asm = geo["asm"]
+        data = asm.data
+        t1 = t + dt
+        b = self._gravity_load(asm, self.filled) + self._inlet_flow(geo, t1)
+        stab = self._stabilisation(geo, dt)
+        if stab is not None:
+            data = data + stab[0]
+            b = b + stab[1] @ stab[2]
+        fixed = ~self.filled | self.vent | self.pin
+        return self.pattern.matrix(data), b, fixed, self._inlet_pressure(t1)
+
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):
         self._reset_timings()

@@ -749,6 +749,34 @@ class FormingSubmodel(Submodel):
         # the implicit contact uses the penalty at the step end throughout the step
         self.ct[6][:] = self.ct[11]
         self.implicit.advance(t, dt, self._external())
+        self.finish_implicit_step(t, dt)
+
+    # -- the implicit step as building blocks of a monolithic coupling --------------------
+    def begin_implicit_step(self, t, dt):
+        """Freeze the hourglass and penalty stiffnesses for [t, t + dt] and return the
+        external force (n, 3) at the step end; then use ``self.implicit`` (begin,
+        evaluate, tangent, accept) and :meth:`finish_implicit_step`."""
+        if self.implicit is None:
+            raise RunError("forming: a monolithic coupling needs forming.integrator = "
+                           "\"implicit\"", {})
+        self.t = t
+        self._update_hourglass()
+        self._update_penalty(t, t + dt)
+        self._forces(t)
+        self.ct[6][:] = self.ct[11]
+        return self._external()
+
+    def publish_iterate(self, x):
+        """Publish the fields of positions x (a Newton iterate, after evaluate(x))."""
+        self.x[:] = x
+        self._nodal_volumes(self.x)
+        self._publish()
+
+    def step_start_volumes(self):
+        """Nodal volumes ∫ N_a dv at the start of the current step."""
+        return self.volumes_prev
+
+    def finish_implicit_step(self, t, dt):
         self.jac_check()
         self.t = t + dt
         self._end_step(dt)

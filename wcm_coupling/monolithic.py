@@ -1,0 +1,367 @@
+"""Monolithic u–p coupling: one Newton iteration on skeleton and resin together.
+
+Per coupling step [t, t + Δt] (backward Euler), with x the skeleton positions and p the
+nodal pore pressure, the residuals are
+
+    r_u = f_int(x) − f_con(x) − f_ext − G(x) p                 (skeleton equilibrium)
+    r_p = A(x) p + (V(x) − V^n)/Δt − b                         (resin balance, free nodes)
+
+G p = ∫ p ∇N_a dv − ∮_loaded N_a p n da is the fluid force of
+:func:`wcm_coupling.fluid_force.nodal_fluid_force`, V_a = ∫ N_a dv the nodal volumes,
+A the Darcy operator with the pressure stabilisation and b the flow's boundary loads
+(:meth:`wcm_flow.submodel.FlowSubmodel.saturated_system`). The Jacobian
+
+    [ K        −G      ] [Δx]     [r_u]
+    [ G_vᵀ/Δt   A      ] [Δp] = − [r_p]
+
+uses ∂V/∂x = G_vᵀ (exact: ∂/∂x_b ∫ N_a dv = ∫ N_a ∇N_b dv, the volume part of G) and
+neglects the derivatives of G and A with respect to x at fixed p (a quasi-Newton: the
+rate is linear where the pressure is large compared to the skeleton's stiffness). The
+coupling blocks G_v (and the flow's Darcy operator, whose own assembly equals
+scikit-fem's to 1e-13) are assembled with scikit-fem on the current geometry. The
+system is solved directly (SuperLU) or, above ``direct_max_dofs``, by GMRES with a
+block-triangular preconditioner: AMG on K and AMG on the approximate Schur complement
+A + G_vᵀ diag(K)⁻¹ G / Δt.
+
+After convergence the flow submodel takes the step on the converged geometry (its own
+bookkeeping of resin, vents and fill), which reproduces p; the difference is checked.
+This is the reference the split schemes must converge to (DESIGN §3.3).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from wcm_core.errors import RunError, SceneError
+from wcm_core.plugins import coupling_schemes
+from wcm_core.schema import Bool, Float, Int, Regions, Section
+
+from .log import CouplingLog
+from .schemes import _Coupled
+
+_CORNERS = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
+_Q2 = _CORNERS / np.sqrt(3.0)
+
+
+def volume_coupling_matrix(mesh, x):
+    """G_v (3n × n): G_v[3a + i, b] = ∫ ∂N_a/∂x_i N_b dv on positions x (scikit-fem,
+    trilinear hexahedra, 2 × 2 × 2 Gauss points)."""
+    from skfem import BilinearForm, ElementHex1, ElementVector, asm
+    from skfem.assembly import Basis
+    from skfem.helpers import div
+
+    m = mesh.to_skfem(x)
+    ub = Basis(m, ElementVector(ElementHex1()), intorder=3)
+    pb = ub.with_element(ElementHex1())
+
+    @BilinearForm
+    def coupling(p, v, w):
+        return p * div(v)
+
+    return asm(coupling, pb, ub).tocsr()
+
+
+def face_coupling_matrix(x, faces, n_nodes):
+    """F (3n × n): F[3a + i, b] = ∮ N_a N_b n_i da over outward quads (2 × 2 Gauss)."""
+    if faces is None or not len(faces):
+        return sp.csr_matrix((3 * n_nodes, n_nodes))
+    xf = x[faces]
+    s, t = _Q2[:, 0], _Q2[:, 1]
+    N = 0.25 * (1 + s[:, None] * _CORNERS[:, 0]) * (1 + t[:, None] * _CORNERS[:, 1])
+    dNs = 0.25 * _CORNERS[:, 0] * (1 + t[:, None] * _CORNERS[:, 1])
+    dNt = 0.25 * _CORNERS[:, 1] * (1 + s[:, None] * _CORNERS[:, 0])
+    nda = np.cross(np.einsum("qa,kai->kqi", dNs, xf), np.einsum("qa,kai->kqi", dNt, xf))
+    fe = np.einsum("qa,qb,kqi->kaib", N, N, nda)             # (k, 4, 3, 4)
+    rows = (3 * faces[:, :, None, None] + np.arange(3)[None, None, :, None])
+    rows = np.broadcast_to(rows, fe.shape)
+    cols = np.broadcast_to(faces[:, None, None, :], fe.shape)
+    return sp.csr_matrix((fe.ravel(), (rows.ravel(), cols.ravel())),
+                         shape=(3 * n_nodes, n_nodes))
+
+
+@coupling_schemes.register("monolithic")
+class MonolithicCoupling(_Coupled):
+    """Coupled u–p Newton for the implicit forming integrator (module doc)."""
+
+    parameters = Section({
+        "newton": Section({
+            "max_iterations": Int(30, "Newton iterations per coupling step.", ge=1),
+            "rtol": Float(1e-8, "Converged when both residuals are below rtol times their "
+                          "scale (forces: |f_int| + |f_con| + |f_ext| + |G p|; resin: "
+                          "|A p| + |ΔV/Δt| + |b|) plus atol.", "1", gt=0),
+            "atol_force": Float(1e-10, "Absolute part for the skeleton residual.", "N", ge=0),
+            "atol_flow": Float(1e-12, "Absolute part for the resin residual.", "mm^3/s",
+                               ge=0),
+            "line_search": Int(8, "Largest number of step halvings.", ge=0),
+            "direct_max_dofs": Int(60000, "Largest coupled system solved directly; above, "
+                                   "GMRES with a block AMG preconditioner.", ge=1),
+            "krylov_rtol": Float(1e-10, "Relative tolerance of the GMRES solve.", gt=0),
+        }, "Newton iteration of the coupled system."),
+        "step": Section({
+            "adaptive": Bool(False, "Grow the coupling step after easy convergence "
+                             "(time.step is the largest); a failed step is always repeated "
+                             "in shorter steps."),
+            "min": Float(1e-6, "Smallest coupling step.", "s", gt=0),
+            "growth": Float(1.5, "Growth factor.", gt=1),
+            "target_iterations": Int(6, "Grow after at most this many iterations.", ge=1),
+            "cutback": Float(0.5, "Cut-back factor on non-convergence.", gt=0, lt=1),
+        }, "Coupling-step control."),
+        "pressure_stabilisation": Float(1.0, "Factor of the pressure stabilisation of the "
+                                        "flow (as the strong scheme; 0 switches it off).",
+                                        ge=0),
+        "immersed": Regions([], "Faces where the stack is immersed in resin at the pore "
+                            "pressure (the resin's traction acts on them)."),
+    })
+
+    def setup(self):
+        super().setup()
+        if self.solid.params.get("integrator") != "implicit":
+            raise SceneError([("coupling.scheme", "\"monolithic\" needs forming.integrator "
+                               "= \"implicit\" (the coupled Newton system uses its tangent)")])
+        if not hasattr(self.fluid, "saturated_system"):
+            raise SceneError([("coupling.scheme", f"the flow submodel "
+                               f"'{self.fluid.section}' has no saturated_system()")])
+        faces = [self.mesh.region_faces(r) for r in self.params["immersed"]]
+        self.immersed = np.concatenate(faces) if faces else None
+        reg = self.registry
+        reg.declare("external_force", "node", (3,), "N", "coupling",
+                    "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
+        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
+        if self.params["pressure_stabilisation"] > 0:
+            reg.declare("pressure_stabilisation", "element", (3, 3), "mm^2/MPa", "coupling",
+                        "Stabilisation tensor τ of the flow balance (undrained limit)")
+            reg.publish("pressure_stabilisation", np.zeros((self.mesh.n_elements, 3, 3)),
+                        "coupling")
+        self.log = CouplingLog(self.out_dir)
+        self.step_index = 0
+        self.stats = {"iterations": 0, "max_iterations": 0, "steps": 0, "cutbacks": 0,
+                      "flow_mismatch": 0.0}
+        self._last = {}
+        self.dt_next = None
+        self.last_residuals = []
+
+    # -- one coupling step --------------------------------------------------------------
+    def advance(self, t, dt):
+        self.step_index += 1
+        taken = self._interval(t, dt)
+        for m in self.others:
+            m.advance(t, taken)
+        self._publish_split()
+        return taken
+
+    def max_time_step(self, t):
+        return self.dt_next if self.params["step"]["adaptive"] else None
+
+    def _interval(self, t, dt):
+        """Step from t by dt; on failure repeat with cut-back (sub-steps) down to step.min.
+        Returns the step taken (dt, or its first part with an adaptive step)."""
+        st = self.params["step"]
+        states = (self.solid.snapshot(), self.fluid.snapshot())
+        ok, k, why = self._newton(t, dt)
+        if ok:
+            self._after(dt, k)
+            return dt
+        self.solid.restore(states[0])
+        self.fluid.restore(states[1])
+        h = dt * st["cutback"]
+        if h < st["min"]:
+            seq = ", ".join(f"{a:.3e}/{b:.3e}" for a, b in self.last_residuals[-6:])
+            raise RunError(
+                f"monolithic coupling: Newton did not converge at coupling step "
+                f"{self.step_index} (t = {t + dt:g} s, dt = {dt:g} s, below step.min = "
+                f"{st['min']:g} s after cut-backs): {why}; last relative residuals "
+                f"(skeleton/resin): {seq}",
+                {"scheme": "monolithic", "step": self.step_index, "t": t + dt,
+                 "residuals": [list(r) for r in self.last_residuals]})
+        self.stats["cutbacks"] += 1
+        if st["adaptive"]:
+            return self._interval(t, h)
+        done = 0.0
+        while done < dt * (1 - 1e-12):
+            done += self._interval(t + done, min(h, dt - done))
+        return dt
+
+    def _after(self, dt, k):
+        st = self.params["step"]
+        self.stats["steps"] += 1
+        self.stats["iterations"] += k
+        self.stats["max_iterations"] = max(self.stats["max_iterations"], k)
+        if st["adaptive"]:
+            self.dt_next = dt * st["growth"] if k <= st["target_iterations"] else dt
+
+    def _newton(self, t, dt):
+        """Newton on (x, p); returns (converged, iterations, reason)."""
+        prm = self.params["newton"]
+        solid, fluid, reg = self.solid, self.fluid, self.registry
+        it = solid.implicit
+        nn = self.mesh.n_nodes
+        reg.publish("external_force", np.zeros((nn, 3)), "coupling")
+        fext = solid.begin_implicit_step(t, dt)
+        it.begin(t, dt, fext)
+        v_start = solid.step_start_volumes().copy()
+        loaded = self.loaded_faces()        # contact faces at the step start
+        x = it.guess()
+        p = np.array(reg.read("pressure"), dtype=float)
+        free_u = it.free
+        self.last_residuals = []
+        stab = self.params["pressure_stabilisation"]
+
+        def residuals(x, p):
+            r_u, ok = it.evaluate(x)      # loads of the step end (incl. boundary forces)
+            if not ok:
+                return None
+            solid.publish_iterate(x)
+            if stab > 0:
+                self._publish_stabilisation(stab)
+            Gv = volume_coupling_matrix(self.mesh, x)
+            G = Gv - face_coupling_matrix(x, loaded, nn)
+            A, b, fixed, p_fix = fluid.saturated_system(t, dt)
+            p = np.where(fixed, p_fix, p)
+            fp = G @ p
+            r_u = r_u.ravel() - fp
+            vol = solid._nodal_volumes(x)
+            s = (vol - v_start) / dt
+            Ap = A @ p
+            r_p = np.where(fixed, 0.0, Ap + s - b)
+            su = (it.reference_force(r_u.reshape(-1, 3)) + float(np.linalg.norm(fp)))
+            sp_ = (float(np.linalg.norm(Ap[~fixed])) + float(np.linalg.norm(s[~fixed]))
+                   + float(np.linalg.norm(b[~fixed])))
+            eu = float(np.linalg.norm(r_u[free_u])) / (prm["rtol"] * su + prm["atol_force"])
+            ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
+            return {"r_u": r_u, "r_p": r_p, "G": G, "Gv": Gv, "A": A, "fixed": fixed,
+                    "p": p, "fp": fp, "eu": eu, "ep": ep, "merit": math.hypot(eu, ep),
+                    "rel": (float(np.linalg.norm(r_u[free_u])) / max(su, 1e-300),
+                            float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
+
+        cur = residuals(x, p)
+        if cur is None:
+            return False, 0, "an element inverted at the first iterate"
+        p = cur["p"]
+        for k in range(prm["max_iterations"] + 1):
+            self.last_residuals.append(cur["rel"])
+            self.log.append(step=self.step_index, t=t + dt, dt=dt, iteration=k,
+                            residual_abs=cur["merit"], residual_rel=max(cur["rel"]),
+                            displacement_rel=None, relaxation=1.0,
+                            converged=cur["eu"] <= 1 and cur["ep"] <= 1)
+            if cur["eu"] <= 1.0 and cur["ep"] <= 1.0:
+                self._commit(t, dt, x, cur, fext)
+                return True, k, ""
+            if k == prm["max_iterations"] or not math.isfinite(cur["merit"]):
+                break
+            dx, dp = self._correction(it.tangent(x), cur, free_u, dt, x)
+            s = 1.0
+            for _ in range(prm["line_search"] + 1):
+                xt, pt = x + s * dx.reshape(-1, 3), p + s * dp
+                trial = residuals(xt, pt)
+                if trial is not None and trial["merit"] <= (1 - 1e-4 * s) * cur["merit"]:
+                    break
+                s *= 0.5
+            if trial is None:
+                return False, k + 1, "an element inverted in the line search"
+            x, p, cur = xt, trial["p"], trial
+        return False, prm["max_iterations"], (f"no convergence in "
+                                              f"{prm['max_iterations']} Newton iterations")
+
+    def _correction(self, K, cur, free_u, dt, x):
+        """Solve the coupled Jacobian system for (Δx, Δp) on the free unknowns."""
+        prm = self.params["newton"]
+        fu = np.flatnonzero(free_u)
+        fp = np.flatnonzero(~cur["fixed"])
+        Kff = K[fu][:, fu]
+        G = cur["G"].tocsr()[fu][:, fp]
+        Gt = (cur["Gv"].tocsr()[fu][:, fp]).T / dt
+        App = cur["A"].tocsr()[fp][:, fp]
+        J = sp.bmat([[Kff, -G], [Gt, App]], format="csc")
+        rhs = -np.concatenate([cur["r_u"][fu], cur["r_p"][fp]])
+        n = J.shape[0]
+        if n <= prm["direct_max_dofs"]:
+            d = np.abs(J.diagonal())
+            J = J + sp.diags(1e-13 * d.max() * np.ones(n))   # as the forming's shift
+            sol = spla.splu(J.tocsc()).solve(rhs)
+        else:
+            sol = self._block_gmres(Kff, G, Gt, App, J.tocsr(), rhs, x, fu)
+        dx = np.zeros(3 * self.mesh.n_nodes)
+        dx[fu] = sol[:len(fu)]
+        dp = np.zeros(self.mesh.n_nodes)
+        dp[fp] = sol[len(fu):]
+        return dx, dp
+
+    def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu):
+        """GMRES with the block lower-triangular preconditioner
+        [[K̂, 0], [Gᵀ/Δt, Ŝ]] (K̂, Ŝ one AMG V-cycle each, Ŝ ≈ A + Gᵀ diag(K)⁻¹ G/Δt)."""
+        import pyamg
+
+        from wcm_forming.implicit import rigid_modes
+
+        prm = self.params["newton"]
+        nu = Kff.shape[0]
+        mk = pyamg.smoothed_aggregation_solver(Kff.tocsr(), B=rigid_modes(x)[fu],
+                                               symmetry="nonsymmetric", max_coarse=500)
+        S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
+        ms = pyamg.smoothed_aggregation_solver(S, max_coarse=500)
+        Mk, Ms = mk.aspreconditioner(), ms.aspreconditioner()
+
+        def apply(r):
+            yu = Mk @ r[:nu]
+            yp = Ms @ (r[nu:] - Gt @ yu)
+            return np.concatenate([yu, yp])
+
+        M = spla.LinearOperator(J.shape, matvec=apply)
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        sol, info = spla.gmres(J, rhs, M=M, rtol=prm["krylov_rtol"], restart=100,
+                               maxiter=20, callback=cb, callback_type="pr_norm")
+        rel = float(np.linalg.norm(J @ sol - rhs)) / max(float(np.linalg.norm(rhs)), 1e-300)
+        if not rel <= 10 * prm["krylov_rtol"]:
+            raise RunError(f"monolithic coupling: block-preconditioned GMRES stopped at "
+                           f"relative residual {rel:.3g} after {count[0]} iterations",
+                           {"scheme": "monolithic"})
+        self.stats["krylov_iterations"] = self.stats.get("krylov_iterations", 0) + count[0]
+        return sol
+
+    def _commit(self, t, dt, x, cur, fext):
+        """Accept the converged iterate: skeleton state, then the flow's own step."""
+        solid, fluid, reg = self.solid, self.fluid, self.registry
+        it = solid.implicit
+        it.fload = it.fload + cur["fp"].reshape(-1, 3)   # the load the skeleton carried
+        it.accept(x)
+        solid.finish_implicit_step(t, dt)
+        reg.publish("external_force", cur["fp"].reshape(-1, 3), "coupling")
+        fluid.advance(t, dt)
+        pf = np.asarray(reg.read("pressure"))
+        p = cur["p"]
+        mismatch = float(np.abs(pf - p).max()) / max(float(np.abs(p).max()), 1e-300)
+        self.stats["flow_mismatch"] = max(self.stats["flow_mismatch"], mismatch)
+        self._last = {"iterations": len(self.last_residuals) - 1,
+                      "residual_skeleton": cur["rel"][0], "residual_resin": cur["rel"][1],
+                      "dt": dt}
+
+    def diagnostics(self, row=None):
+        return {**self._last, **self.tool_forces(row or {})}
+
+    def summary(self):
+        s = dict(self.stats)
+        s["mean_iterations"] = s["iterations"] / max(s["steps"], 1)
+        return s
+
+    def snapshot(self):
+        return {"step_index": self.step_index, "stats": dict(self.stats),
+                "dt_next": self.dt_next}
+
+    def restore(self, state):
+        self.step_index = state["step_index"]
+        self.stats = dict(state["stats"])
+        self.dt_next = state["dt_next"]
+
+    def close(self):
+        self.log.close()
+
+
+__all__ = ["MonolithicCoupling", "face_coupling_matrix", "volume_coupling_matrix"]
