@@ -1,7 +1,8 @@
-"""wcm_coupling: coupling schemes (weak, strong, monolithic), accelerators and the Terzaghi force transfer.
+"""wcm_coupling: coupling schemes (weak, strong, monolithic), accelerators and the
+Terzaghi force transfer.
 
-Importing the package registers the schemes ``weak``, ``strong`` and ``monolithic`` and the relaxations
-``constant``, ``aitken`` and ``iqn-ils``.
+Importing the package registers the schemes ``weak``, ``strong`` and ``monolithic`` and
+the relaxations ``constant``, ``aitken`` and ``iqn-ils``.
 """
 
 from . import monolithic, schemes  # noqa: F401  (register the schemes)
