@@ -4,24 +4,27 @@ Per coupling step [t, t + Δt] (backward Euler), with x the skeleton positions a
 nodal pore pressure, the residuals are
 
     r_u = f_int(x) − f_con(x) − f_ext − G(x) p                 (skeleton equilibrium)
-    r_p = A(x) p + (V(x) − V^n)/Δt − b                         (resin balance, free nodes)
+    r_p = A(x) p + s(x) − b                                    (resin balance, free nodes)
 
 G p = ∫ p ∇N_a dv − ∮_loaded N_a p n da is the fluid force of
 :func:`wcm_coupling.fluid_force.nodal_fluid_force`, V_a = ∫ N_a dv the nodal volumes,
-A the Darcy operator with the pressure stabilisation and b the flow's boundary loads
-(:meth:`wcm_flow.submodel.FlowSubmodel.saturated_system`). The Jacobian
+A the Darcy operator with the pressure stabilisation, b the flow's boundary loads and s
+the skeleton source as the flow defines it — by default the nodal pore-volume change
+(P_a(x) − P_a^n)/Δt, P_a = ∫ N_a (1 − φ) dv (:meth:`wcm_flow.submodel.FlowSubmodel.
+saturated_system`). The Jacobian
 
     [ K        −G      ] [Δx]     [r_u]
-    [ G_vᵀ/Δt   A      ] [Δp] = − [r_p]
+    [ D/Δt      A      ] [Δp] = − [r_p]
 
-uses ∂V/∂x = G_vᵀ (exact: ∂/∂x_b ∫ N_a dv = ∫ N_a ∇N_b dv, the volume part of G) and
-neglects the derivatives of G and A with respect to x at fixed p (a quasi-Newton: the
-rate is linear where the pressure is large compared to the skeleton's stiffness). The
+uses the exact source derivative D = Δt ∂s/∂x (:func:`source_jacobian`; for the volume
+rate D = G_vᵀ, the volume part of G transposed) and neglects the derivatives of G and A
+with respect to x at fixed p (a quasi-Newton: the rate is linear where the pressure is
+large compared to the skeleton's stiffness). The
 coupling blocks G_v (and the flow's Darcy operator, whose own assembly equals
 scikit-fem's to 1e-13) are assembled with scikit-fem on the current geometry. The
 system is solved directly (SuperLU) or, above ``direct_max_dofs``, by GMRES with a
 block-triangular preconditioner: AMG on K and AMG on the approximate Schur complement
-A + G_vᵀ diag(K)⁻¹ G / Δt.
+A + D diag(K)⁻¹ G / Δt.
 
 After convergence the flow submodel takes the step on the converged geometry (its own
 bookkeeping of resin, vents and fill), which reproduces p; the difference is checked.
@@ -40,6 +43,7 @@ from wcm_core.errors import RunError, SceneError
 from wcm_core.plugins import coupling_schemes
 from wcm_core.schema import Bool, Float, Int, Regions, Section
 
+from .fluid_force import _N, _grad_n
 from .log import CouplingLog
 from .schemes import _Coupled
 
@@ -81,6 +85,28 @@ def face_coupling_matrix(x, faces, n_nodes):
     cols = np.broadcast_to(faces[:, None, None, :], fe.shape)
     return sp.csr_matrix((fe.ravel(), (rows.ravel(), cols.ravel())),
                          shape=(3 * n_nodes, n_nodes))
+
+
+def source_jacobian(x, cells, phi, pore=True):
+    """Δt ∂s/∂x (n × 3n) of the skeleton source: the nodal pore volumes
+    P_a = Σ_e (1 − φ_e) V_ea (``pore``) or the nodal volumes V_a = Σ_e V_ea, with
+    V_ea = ∫_e N_a dv and φ_e = φ0 V0_e / V_e (fibers conserved per element):
+
+        ∂P_a/∂x_b = Σ_e [(1 − φ_e) ∫_e N_a ∇N_b dv + φ_e (V_ea/V_e) ∫_e ∇N_b dv].
+    """
+    g, det = _grad_n(x[cells])                                # (m, q, 8, 3), (m, q)
+    ge = np.einsum("qa,mq,mqbi->mabi", _N, det, g)            # ∫_e N_a ∇N_b dv
+    if pore:
+        vea = det @ _N                                        # (m, 8) ∫_e N_a dv
+        ve = vea.sum(axis=1)
+        dve = ge.sum(axis=1)                                  # (m, 8, 3) ∫_e ∇N_b dv
+        ge = ((1.0 - phi)[:, None, None, None] * ge
+              + (phi[:, None] * vea / ve[:, None])[:, :, None, None] * dve[:, None])
+    m = len(cells)
+    rows = np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3))
+    cols = np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3))
+    n = int(x.shape[0])
+    return sp.csr_matrix((ge.ravel(), (rows.ravel(), cols.ravel())), shape=(n, 3 * n))
 
 
 @coupling_schemes.register("monolithic")
@@ -202,7 +228,6 @@ class MonolithicCoupling(_Coupled):
         reg.publish("external_force", np.zeros((nn, 3)), "coupling")
         fext = solid.begin_implicit_step(t, dt)
         it.begin(t, dt, fext)
-        v_start = solid.step_start_volumes().copy()
         loaded = self.loaded_faces()        # contact faces at the step start
         x = it.guess()
         p = np.array(reg.read("pressure"), dtype=float)
@@ -214,17 +239,15 @@ class MonolithicCoupling(_Coupled):
             r_u, ok = it.evaluate(x)      # loads of the step end (incl. boundary forces)
             if not ok:
                 return None
-            solid.publish_iterate(x)
+            solid.publish_iterate(x, dt)
             if stab > 0:
                 self._publish_stabilisation(stab)
             Gv = volume_coupling_matrix(self.mesh, x)
             G = Gv - face_coupling_matrix(x, loaded, nn)
-            A, b, fixed, p_fix = fluid.saturated_system(t, dt)
+            A, b, fixed, p_fix, s = fluid.saturated_system(t, dt)
             p = np.where(fixed, p_fix, p)
             fp = G @ p
             r_u = r_u.ravel() - fp
-            vol = solid._nodal_volumes(x)
-            s = (vol - v_start) / dt
             Ap = A @ p
             r_p = np.where(fixed, 0.0, Ap + s - b)
             su = (it.reference_force(r_u.reshape(-1, 3)) + float(np.linalg.norm(fp)))
@@ -232,7 +255,10 @@ class MonolithicCoupling(_Coupled):
                    + float(np.linalg.norm(b[~fixed])))
             eu = float(np.linalg.norm(r_u[free_u])) / (prm["rtol"] * su + prm["atol_force"])
             ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
-            return {"r_u": r_u, "r_p": r_p, "G": G, "Gv": Gv, "A": A, "fixed": fixed,
+            phi = np.asarray(reg.read("fiber_volume_content"), dtype=float)
+            D = source_jacobian(x, self.mesh.cells, phi,
+                                pore=fluid.params.get("source") != "volume_rate")
+            return {"r_u": r_u, "r_p": r_p, "G": G, "D": D, "A": A, "fixed": fixed,
                     "p": p, "fp": fp, "eu": eu, "ep": ep, "merit": math.hypot(eu, ep),
                     "rel": (float(np.linalg.norm(r_u[free_u])) / max(su, 1e-300),
                             float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
@@ -273,7 +299,7 @@ class MonolithicCoupling(_Coupled):
         fp = np.flatnonzero(~cur["fixed"])
         Kff = K[fu][:, fu]
         G = cur["G"].tocsr()[fu][:, fp]
-        Gt = (cur["Gv"].tocsr()[fu][:, fp]).T / dt
+        Gt = cur["D"][fp][:, fu] / dt
         App = cur["A"].tocsr()[fp][:, fp]
         J = sp.bmat([[Kff, -G], [Gt, App]], format="csc")
         rhs = -np.concatenate([cur["r_u"][fu], cur["r_p"][fp]])

@@ -363,15 +363,16 @@ class FlowSubmodel(Submodel):
                            self.mesh.n_nodes)
 
     def saturated_system(self, t, dt):
-        """The nodal balance of the step [t, t + Δt] on the registry's current geometry,
-        without the skeleton's source: ``(A, b, fixed, p_fixed)`` with
+        """The nodal balance of the step [t, t + Δt] on the registry's current geometry:
+        ``(A, b, fixed, p_fixed, s)`` with
 
             A p + s = b  on the free nodes,   p = p_fixed on ``fixed``,
 
         A the Darcy operator (plus the pressure stabilisation when the coupling publishes
         it), b = gravity + inlet flow (+ stabilisation of p(t)), s the skeleton's volume
-        rate ∫ N_a dv / dt. This is the system :meth:`advance` solves when the part is
-        saturated; a monolithic coupling adds s(x) and the skeleton's equilibrium.
+        source of this geometry (the pore-volume change over the step, or the published
+        ``volume_rate``, as ``source`` says). This is the system :meth:`advance` solves
+        when the part is saturated; a monolithic coupling adds the skeleton's equilibrium.
         """
         geo = self._assemble()
         asm = geo["asm"]
@@ -383,7 +384,11 @@ class FlowSubmodel(Submodel):
             data = data + stab[0]
             b = b + stab[1] @ stab[2]
         fixed = ~self.filled | self.vent | self.pin
-        return self.pattern.matrix(data), b, fixed, self._inlet_pressure(t1)
+        if self.params["source"] == "volume_rate":
+            s = np.asarray(self.registry.read("volume_rate"), dtype=float)
+        else:
+            s = (asm.pore_volume - self.pore_old) / dt
+        return self.pattern.matrix(data), b, fixed, self._inlet_pressure(t1), s
 
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):

@@ -766,15 +766,12 @@ class FormingSubmodel(Submodel):
         self.ct[6][:] = self.ct[11]
         return self._external()
 
-    def publish_iterate(self, x):
-        """Publish the fields of positions x (a Newton iterate, after evaluate(x))."""
+    def publish_iterate(self, x, dt):
+        """Publish the fields of positions x (a Newton iterate of the step of length dt,
+        after evaluate(x)); the volume rate is the change since the step start over dt."""
         self.x[:] = x
-        self._nodal_volumes(self.x)
+        self.volume_rate = (self._nodal_volumes(self.x) - self.volumes_prev) / dt
         self._publish()
-
-    def step_start_volumes(self):
-        """Nodal volumes ∫ N_a dv at the start of the current step."""
-        return self.volumes_prev
 
     def finish_implicit_step(self, t, dt):
         self.jac_check()
