@@ -21,7 +21,9 @@ rate D = G_vᵀ, the volume part of G transposed) and neglects the derivatives o
 with respect to x at fixed p (a quasi-Newton: the rate is linear where the pressure is
 large compared to the skeleton's stiffness). The
 coupling blocks G_v (and the flow's Darcy operator, whose own assembly equals
-scikit-fem's to 1e-13) are assembled with scikit-fem on the current geometry. The
+scikit-fem's to 1e-13) are integrated on the current geometry with scikit-fem forms
+(``newton.assembly = "scikit-fem"``) or with the same Gauss points in numpy (default,
+shared with D; equal to round-off). The
 system is solved directly (SuperLU) or, above ``direct_max_dofs``, by GMRES with a
 block-triangular preconditioner: AMG on K and AMG on the approximate Schur complement
 A + D diag(K)⁻¹ G / Δt.
@@ -41,7 +43,7 @@ import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError, SceneError
 from wcm_core.plugins import coupling_schemes
-from wcm_core.schema import Bool, Float, Int, Regions, Section
+from wcm_core.schema import Bool, Choice, Float, Int, Regions, Section
 
 from .fluid_force import _N, _grad_n
 from .log import CouplingLog
@@ -87,17 +89,34 @@ def face_coupling_matrix(x, faces, n_nodes):
                          shape=(3 * n_nodes, n_nodes))
 
 
-def source_jacobian(x, cells, phi, pore=True):
+def element_volume_gradients(x, cells):
+    """ge (m, 8, 8, 3) = ∫_e N_a ∇N_b dv and V_ea (m, 8) = ∫_e N_a dv on positions x
+    (2 × 2 × 2 Gauss points, exact for trilinear hexahedra)."""
+    g, det = _grad_n(x[cells])                                # (m, q, 8, 3), (m, q)
+    return np.einsum("qa,mq,mqbi->mabi", _N, det, g), det @ _N
+
+
+def volume_coupling_from(ge, cells, n_nodes):
+    """G_v (3n × n) from the element integrals of :func:`element_volume_gradients`:
+    G_v[3b + i, a] = Σ_e ∫_e N_a ∂N_b/∂x_i dv (the same as
+    :func:`volume_coupling_matrix`, without building a scikit-fem basis)."""
+    m = len(cells)
+    rows = np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3))
+    cols = np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3))
+    return sp.csr_matrix((ge.ravel(), (rows.ravel(), cols.ravel())),
+                         shape=(3 * n_nodes, n_nodes))
+
+
+def source_jacobian(x, cells, phi, pore=True, element_integrals=None):
     """Δt ∂s/∂x (n × 3n) of the skeleton source: the nodal pore volumes
     P_a = Σ_e (1 − φ_e) V_ea (``pore``) or the nodal volumes V_a = Σ_e V_ea, with
     V_ea = ∫_e N_a dv and φ_e = φ0 V0_e / V_e (fibers conserved per element):
 
         ∂P_a/∂x_b = Σ_e [(1 − φ_e) ∫_e N_a ∇N_b dv + φ_e (V_ea/V_e) ∫_e ∇N_b dv].
     """
-    g, det = _grad_n(x[cells])                                # (m, q, 8, 3), (m, q)
-    ge = np.einsum("qa,mq,mqbi->mabi", _N, det, g)            # ∫_e N_a ∇N_b dv
+    ge, vea = (element_volume_gradients(x, cells) if element_integrals is None
+               else element_integrals)
     if pore:
-        vea = det @ _N                                        # (m, 8) ∫_e N_a dv
         ve = vea.sum(axis=1)
         dve = ge.sum(axis=1)                                  # (m, 8, 3) ∫_e ∇N_b dv
         ge = ((1.0 - phi)[:, None, None, None] * ge
@@ -126,6 +145,11 @@ class MonolithicCoupling(_Coupled):
             "direct_max_dofs": Int(60000, "Largest coupled system solved directly; above, "
                                    "GMRES with a block AMG preconditioner.", ge=1),
             "krylov_rtol": Float(1e-10, "Relative tolerance of the GMRES solve.", gt=0),
+            "assembly": Choice(("numpy", "scikit-fem"), "numpy", "Assembly of the coupling "
+                               "block G_v: scikit-fem forms (a basis per iteration, ~30 ms "
+                               "for 1k nodes), or the same 2 × 2 × 2-point integrals with "
+                               "numpy, shared with the source derivative (equal to "
+                               "round-off: tests/test_coupling_monolithic.py)."),
         }, "Newton iteration of the coupled system."),
         "step": Section({
             "adaptive": Bool(False, "Grow the coupling step after easy convergence "
@@ -242,7 +266,11 @@ class MonolithicCoupling(_Coupled):
             solid.publish_iterate(x, dt)
             if stab > 0:
                 self._publish_stabilisation(stab)
-            Gv = volume_coupling_matrix(self.mesh, x)
+            elem = element_volume_gradients(x, self.mesh.cells)
+            if prm["assembly"] == "scikit-fem":
+                Gv = volume_coupling_matrix(self.mesh, x)
+            else:
+                Gv = volume_coupling_from(elem[0], self.mesh.cells, nn)
             G = Gv - face_coupling_matrix(x, loaded, nn)
             A, b, fixed, p_fix, s = fluid.saturated_system(t, dt)
             p = np.where(fixed, p_fix, p)
@@ -257,7 +285,8 @@ class MonolithicCoupling(_Coupled):
             ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
             phi = np.asarray(reg.read("fiber_volume_content"), dtype=float)
             D = source_jacobian(x, self.mesh.cells, phi,
-                                pore=fluid.params.get("source") != "volume_rate")
+                                pore=fluid.params.get("source") != "volume_rate",
+                                element_integrals=elem)
             return {"r_u": r_u, "r_p": r_p, "G": G, "D": D, "A": A, "fixed": fixed,
                     "p": p, "fp": fp, "eu": eu, "ep": ep, "merit": math.hypot(eu, ep),
                     "rel": (float(np.linalg.norm(r_u[free_u])) / max(su, 1e-300),
@@ -390,4 +419,5 @@ class MonolithicCoupling(_Coupled):
         self.log.close()
 
 
-__all__ = ["MonolithicCoupling", "face_coupling_matrix", "volume_coupling_matrix"]
+__all__ = ["MonolithicCoupling", "element_volume_gradients", "face_coupling_matrix",
+           "source_jacobian", "volume_coupling_from", "volume_coupling_matrix"]
