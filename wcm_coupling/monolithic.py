@@ -387,6 +387,11 @@ class MonolithicCoupling(_Coupled):
         it = solid.implicit
         it.fload = it.fload + cur["fp"].reshape(-1, 3)   # the load the skeleton carried
         it.accept(x)
+        k = len(self.last_residuals) - 1
+        it.stats["newton_iterations"] += k
+        it.stats["max_iterations"] = max(it.stats["max_iterations"], k)
+        it.step_stats = {"newton_iterations": k, "load_steps": 1, "cutbacks": 0,
+                         "residual": float(np.linalg.norm(cur["r_u"][it.free]))}
         solid.finish_implicit_step(t, dt)
         reg.publish("external_force", cur["fp"].reshape(-1, 3), "coupling")
         fluid.advance(t, dt)

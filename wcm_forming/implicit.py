@@ -373,6 +373,7 @@ class QuasiStatic:
         m.tool_vel[:] = dpos / h
         self.reaction = reac
         self.fload_last = self.fload.copy()
+        self.stats["load_steps"] += 1
 
     def _on_prescribed(self, r):
         return np.where(self.free.reshape(-1, 3), 0.0, r)
@@ -422,7 +423,6 @@ class QuasiStatic:
                 continue
             self.accept(x)
             tau += h
-            self.stats["load_steps"] += 1
             self.step_stats["load_steps"] += 1
             self.stats["max_iterations"] = max(self.stats["max_iterations"], its)
             self.step_stats["residual"] = self.last_residuals[-1]
