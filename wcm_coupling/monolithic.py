@@ -249,7 +249,10 @@ class MonolithicCoupling(_Coupled):
         solid, fluid, reg = self.solid, self.fluid, self.registry
         it = solid.implicit
         nn = self.mesh.n_nodes
+        stab = self.params["pressure_stabilisation"]
         reg.publish("external_force", np.zeros((nn, 3)), "coupling")
+        if stab > 0:    # τ of the step-start geometry, as the strong scheme's first iterate
+            self._publish_stabilisation(stab)
         fext = solid.begin_implicit_step(t, dt)
         it.begin(t, dt, fext)
         loaded = self.loaded_faces()        # contact faces at the step start
@@ -257,15 +260,12 @@ class MonolithicCoupling(_Coupled):
         p = np.array(reg.read("pressure"), dtype=float)
         free_u = it.free
         self.last_residuals = []
-        stab = self.params["pressure_stabilisation"]
 
         def residuals(x, p):
             r_u, ok = it.evaluate(x)      # loads of the step end (incl. boundary forces)
             if not ok:
                 return None
             solid.publish_iterate(x, dt)
-            if stab > 0:
-                self._publish_stabilisation(stab)
             elem = element_volume_gradients(x, self.mesh.cells)
             if prm["assembly"] == "scikit-fem":
                 Gv = volume_coupling_matrix(self.mesh, x)

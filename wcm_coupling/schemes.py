@@ -236,14 +236,15 @@ class StrongCoupling(_Coupled):
         self.dt_next = self.params["step"]["initial"]
         self._fill_prev = None
 
-    def _force(self, p):
+    def _force(self, p, x=None):
         """f_a = ∫ p ∇N_a dv − ∮ N_a p n da over immersed faces and tool contact faces.
 
         On a tool face the resin presses on the tool itself, so the penalty contact of the
         skeleton carries only the effective stress (its stiffness is scaled to the drained
         skeleton; carrying the undrained load through it would let the tool penetrate).
         """
-        x = np.asarray(self.registry.read("coordinates"))
+        if x is None:
+            x = np.asarray(self.registry.read("coordinates"))
         return nodal_fluid_force(x, self.mesh.cells, p, self.loaded_faces())
 
     def advance(self, t, dt):
@@ -325,6 +326,7 @@ class StrongCoupling(_Coupled):
         sub = self.params["subiterations"]
         reg = self.registry
         x0 = np.array(reg.read("coordinates"))
+        x_iter = x0
         p = np.array(reg.read("pressure"))
         n = max(p.size, 1)
         self.acc.start_step()
@@ -335,7 +337,10 @@ class StrongCoupling(_Coupled):
             if k > 1:
                 self.solid.restore(states[0])
                 self.fluid.restore(states[1])
-            reg.publish("external_force", self._force(p), "coupling")
+            # on the geometry of the latest iterate (the step start for the first): at
+            # convergence the force acts on the step-end geometry, as in the monolithic
+            # scheme (on the step start it left an O(Δx) splitting error)
+            reg.publish("external_force", self._force(p, x_iter), "coupling")
             if sub["fixed_stress"] is not None:
                 self._publish_fixed_stress(p, sub["fixed_stress"])
             if self.params["pressure_stabilisation"] > 0:
@@ -353,7 +358,8 @@ class StrongCoupling(_Coupled):
             r_abs = float(np.linalg.norm(res)) / math.sqrt(n)
             r_rel = float(np.linalg.norm(res)) / max(float(np.linalg.norm(pt)),
                                                      math.sqrt(n) * max(sub["atol"], 1e-300))
-            u = np.array(reg.read("coordinates")) - x0
+            x_iter = np.array(reg.read("coordinates"))
+            u = x_iter - x0
             d_rel = None
             if u_prev is not None:
                 d_rel = float(np.linalg.norm(u - u_prev)) / max(float(np.linalg.norm(u)),

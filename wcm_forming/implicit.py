@@ -21,8 +21,9 @@ with the consistent tangent (stick: k_t P; slip: k_t (lim/|t_trial|)(P − e⊗e
 μ k e⊗n while the Coulomb branch is active — not symmetric).
 
 The Newton correction is solved with a sparse direct factorisation (SuperLU) up to
-``direct_max_dofs`` unknowns, else with GMRES preconditioned by pyamg smoothed
-aggregation (rigid-body modes as near-nullspace). A backtracking line search halves
+``direct_max_dofs`` unknowns, else with CG (GMRES when Coulomb slip makes the tangent
+non-symmetric) preconditioned by pyamg smoothed aggregation (rigid-body modes as
+near-nullspace). A backtracking line search halves
 the step while the residual does not decrease (or an element inverts). A load step
 that does not converge is repeated with a shorter step (cut-back); steps grow again
 after easy convergence. Residual norms of every iteration are kept (``last_residuals``)
@@ -141,10 +142,26 @@ class LinearSolver:
             return spla.splu(K).solve(b)
         import pyamg
 
-        ml = pyamg.smoothed_aggregation_solver(K, B=near_null, symmetry="nonsymmetric",
-                                               max_coarse=500)
+        # the tangent is symmetric unless friction slips on the Coulomb branch: then CG
+        # with a symmetric hierarchy, else GMRES (scipy's: pyamg's Householder GMRES ran
+        # 13x slower per iteration on 5.6k unknowns)
+        scale = float(abs(K).max())
+        symmetric = float(abs(K - K.T).max()) <= 1e-10 * scale
+        ml = pyamg.smoothed_aggregation_solver(
+            K, B=near_null, symmetry="hermitian" if symmetric else "nonsymmetric",
+            max_coarse=500)
         res = []
-        x = ml.solve(b, tol=self.rtol, accel="gmres", maxiter=self.maxiter, residuals=res)
+
+        def count(_):
+            res.append(1)
+
+        if symmetric:
+            x, _ = spla.cg(K, b, M=ml.aspreconditioner(), rtol=self.rtol,
+                           maxiter=self.maxiter, callback=count)
+        else:
+            x, _ = spla.gmres(K, b, M=ml.aspreconditioner(), rtol=self.rtol, restart=100,
+                              maxiter=max(1, self.maxiter // 100), callback=count,
+                              callback_type="pr_norm")
         self.stats["krylov_iterations"] += len(res)
         rel = float(np.linalg.norm(b - K @ x)) / max(float(np.linalg.norm(b)), 1e-300)
         if not rel <= 10 * self.rtol:
