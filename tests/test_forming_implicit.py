@@ -260,9 +260,10 @@ def test_newton_converges_quadratically():
     np.testing.assert_allclose(f.x[top, 2] - f.X[top, 2], -0.4, atol=1e-12)
 
 
-# -- 5. force-controlled tools are rejected ----------------------------------------------
+# -- 5. force-controlled tools ------------------------------------------------------------
 
-def test_force_controlled_tool_is_rejected():
+def press_scene():
+    """A press ramping to 10 N on an elastic block (test_forming_tools' force case)."""
     scene = implicit({
         "time": {"end": 0.06, "step": 0.01},
         "mesh": block(),
@@ -272,11 +273,48 @@ def test_force_controlled_tool_is_rejected():
         "boundary": [{"region": "bottom", "fix": True}],
         "output": NO_OUTPUT,
     })
-    with pytest.raises(SceneError, match=r"tools\[0\]\.force.*integrator = \"explicit\""):
-        Simulation(scene).run()
-    # the same scene runs with the explicit integrator
-    scene["forming"] = {"damping": 1500.0}
-    Simulation(scene)
+    scene["forming"]["contact"] = {"penalty": 10.0}
+    return scene
+
+
+def test_force_controlled_tool_settles_at_the_exact_stretch():
+    """The tool's travel is an unknown of the Newton system (equilibrium (Σ f_contact)·n
+    = F): the press starts touching the block without contact force and must find it.
+    Exact: Saint Venant–Kirchhoff, ν = 0, uniaxial strain, F/A = E λ (1 − λ²)/2; the
+    tool sits the penalty penetration (F/A) (H/4) / (penalty E λ²) deeper."""
+    from scipy.optimize import brentq
+    from test_forming_tools import AREA as A_BLOCK
+    from test_forming_tools import E as E_BLOCK
+    from test_forming_tools import H as H_BLOCK
+
+    sim, res = run_steps(press_scene())
+    f = forming(sim)
+    lam = brentq(lambda lam: E_BLOCK * lam * (1 - lam**2) / 2 - 10.0 / A_BLOCK, 0.9, 1.0)
+    u_block = H_BLOCK * (1 - lam)
+    top = sim.mesh.node_sets["top"]
+    u_top = -(f.x[top, 2] - f.X[top, 2]).mean()
+    pen = 10.0 / A_BLOCK * (H_BLOCK / 4) / (10.0 * E_BLOCK * lam**2)
+    d = f.diagnostics()
+    print("top", u_top, "exact", u_block, "tool", d["press.displacement"], u_block + pen)
+    assert u_top == pytest.approx(u_block, rel=1e-8)
+    assert d["press.displacement"] == pytest.approx(u_block + pen, rel=1e-8)
+    assert d["press.force_normal"] == pytest.approx(10.0, rel=1e-9)
+    s = res.summary["submodels"]["forming"]
+    # quasi-static: the press's work is the stored energy (no damping)
+    assert abs(s["energy_balance_error"]) < 1e-9 * s["energies"]["external_work"]
+
+
+def test_two_way_coupling_refuses_force_controlled_tools():
+    """The resin would press on the tool but its equilibrium sees the skeleton only."""
+    scene = terzaghi_scene(scheme="monolithic", end=0.1)
+    scene["forming"] = {"integrator": "implicit"}
+    scene["boundary"] = [b for b in scene["boundary"] if b.get("force") is None]
+    scene["tools"] = [{"name": "press", "side": "top", "force": [[0.0, 0.0], [0.1, 0.002]],
+                       "mass": 1e-6}]
+    for scheme in ("monolithic", "strong"):
+        scene["coupling"] = {"scheme": scheme}
+        with pytest.raises(SceneError, match=r"tools\[0\]\.force.*resin pressure"):
+            Simulation(scene)
 
 
 # -- 6. AMG-GMRES = direct ----------------------------------------------------------------

@@ -169,6 +169,7 @@ class MonolithicCoupling(_Coupled):
 
     def setup(self):
         super().setup()
+        self.refuse_force_controlled_tools()
         if self.solid.params.get("integrator") != "implicit":
             raise SceneError([("coupling.scheme", "\"monolithic\" needs forming.integrator "
                                "= \"implicit\" (the coupled Newton system uses its tangent)")])

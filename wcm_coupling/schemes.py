@@ -61,6 +61,17 @@ class _Coupled(CouplingScheme):
                     "Drag share −(1−φ)∇p of the fluid force density (output only)")
         self._publish_split()
 
+    def refuse_force_controlled_tools(self):
+        """Two-way schemes: the resin presses on the tools directly, but a force-controlled
+        tool's equilibrium (in forming) sees only the skeleton's contact force; running
+        it would be silently wrong, so it is refused."""
+        for i, tool in enumerate(self.solid.scene.get("tools") or []):
+            if tool.get("force") is not None:
+                raise SceneError([(f"tools[{i}].force", f"coupling scheme "
+                                   f"'{self.params['scheme']}': a force-controlled tool does "
+                                   "not yet feel the resin pressure on its face; prescribe "
+                                   "the tool's velocity or displacement")])
+
     def contact_faces(self):
         """Per tool, the faces it presses on: all of its side, or (when the skeleton
         publishes contact_pressure) those whose four nodes touch."""
@@ -193,6 +204,7 @@ class StrongCoupling(_Coupled):
 
     def setup(self):
         super().setup()
+        self.refuse_force_controlled_tools()
         sub = self.params["subiterations"]
         if sub["min"] > sub["max"]:
             raise SceneError([("coupling.subiterations.min", f"min = {sub['min']} exceeds "

@@ -198,6 +198,10 @@ class QuasiStatic:
         self.solver = LinearSolver(params["solver"], params["direct_max_dofs"],
                                    params["krylov_rtol"])
         self.h_next = None
+        # force-controlled tools: their travel s along the normal is an unknown, with the
+        # equilibrium (force of the tool on the stack)·n = F(t)
+        self.ftools = np.flatnonzero(model.tools_arr[2] == 1)
+        self.s = model.tools_arr[6][self.ftools].copy()
         self.velocity = np.zeros((self.nn, 3))
         self.reaction = None       # f_int − f_con − f_ext at the last converged state
         self.last_residuals = []   # |r_free| per Newton iteration of the last load step
@@ -264,13 +268,85 @@ class QuasiStatic:
             self.fload0 = self.fload.copy()
         self.fc_pairs0 = m.ct[9].copy()
         self.pr_p0 = m.ct[8].copy()
+        tl = m.tools_arr
+        self.s0 = tl[6][self.ftools].copy()
+        h_ptr, h_t, h_v = m.hist
+        self.fpress = np.array([ex.history_value(tl[11][T], h_ptr, h_t, h_v, t + h)[0]
+                                for T in self.ftools])
 
     def guess(self):
         """Start of the Newton iteration: prescribed values at t + h, free components
         extrapolated with the last load step's velocity."""
         x = (self.x0 + self.h * self.velocity).ravel()
         x[self.presc_dofs] = self.presc1
-        return x.reshape(-1, 3)
+        self.s = self.s0 + self.h * self.m.tools_arr[7][self.ftools]
+        x = x.reshape(-1, 3)
+        self._touch(x)
+        return x
+
+    def _touch(self, x):
+        """Move every force-controlled tool that touches no node at x onto the stack: by
+        its smallest gap plus the penetration F/Σ kA of all its nodes engaged (without
+        inertia a tool out of contact has no equilibrium). Returns True if one moved."""
+        m = self.m
+        moved = False
+        for c, T in enumerate(self.ftools):
+            sel = np.flatnonzero(m.ct[1] == T)
+            if not len(sel) or self.fpress[c] <= 0.0:
+                continue
+            nrm = m.tools_arr[1][T]
+            m.tools_arr[6][T] = self.s[c]
+            pos = self.tool_positions(self.t0 + self.h)[T]
+            gap = (x[m.ct[0][sel]] - pos) @ nrm
+            if gap.min() < 0.0:
+                continue
+            ka = float(np.sum(m.ct[11][sel] * m.ct[2][sel]))
+            self.s[c] += gap.min() + self.fpress[c] / ka
+            moved = True
+        return moved
+
+    def tool_residual(self):
+        """(force of each force-controlled tool on the stack)·n − F(t + h), N (after
+        :meth:`evaluate`)."""
+        m = self.m
+        out = np.empty(len(self.ftools))
+        for k, T in enumerate(self.ftools):
+            sel = m.ct[1] == T
+            out[k] = float(m.ct[9][sel].sum(axis=0) @ m.tools_arr[1][T]) - self.fpress[k]
+        return out
+
+    def tool_blocks(self):
+        """Couplings of the tool travels: ∂r/∂s (3n × k), ∂r_T/∂x (k × 3n), ∂r_T/∂s (k × k).
+
+        A pair's force depends on x − s n (gap and slip), so ∂f/∂s = kc n with
+        kc = −∂f/∂x the pair stiffness of :func:`contact_forces`."""
+        m = self.m
+        k = len(self.ftools)
+        n3 = 3 * self.nn
+        rows, cols, vals = [], [], []
+        rows2, cols2, vals2 = [], [], []
+        kss = np.zeros((k, k))
+        for c, T in enumerate(self.ftools):
+            nrm = m.tools_arr[1][T]
+            for j in np.flatnonzero(m.ct[1] == T):
+                i = m.ct[0][j]
+                kn = self.kc[j] @ nrm            # ∂f_j/∂s
+                rows += list(3 * i + np.arange(3))
+                cols += [c] * 3
+                vals += list(-kn)                # r = f_int − f_con − ...: ∂r/∂s = −∂f/∂s
+                rows2 += [c] * 3
+                cols2 += list(3 * i + np.arange(3))
+                vals2 += list(-(self.kc[j].T @ nrm))   # ∂(n·f_j)/∂x_i = −kcᵀ n
+                kss[c, c] += float(nrm @ kn)
+            if not kss[c, c] > 0.0:
+                name = self.m.tools[T]["name"]
+                raise RunError(f"forming (implicit): the force-controlled tool '{name}' "
+                               f"touches no node at t = {self.t0 + self.h:.6g} s: its travel "
+                               "is undetermined in a quasi-static solve (no inertia); start "
+                               "it in contact or use the explicit integrator",
+                               {"tool": name, "t": self.t0 + self.h})
+        return (sp.csr_matrix((vals, (rows, cols)), shape=(n3, k)),
+                sp.csr_matrix((vals2, (rows2, cols2)), shape=(k, n3)), sp.csr_matrix(kss))
 
     def evaluate(self, x, fload=None):
         """Residual r = f_int − f_con − f_load (n, 3) at positions x; returns (r, ok) with
@@ -282,6 +358,9 @@ class QuasiStatic:
          node_ptr, node_ent) = m.el
         work[:, 15:39] = self.hg0
         ehg[:] = self.ehg0
+        if len(self.ftools):       # force-controlled tools at their current travel
+            m.tools_arr[6][self.ftools] = self.s
+            self.pos1 = self.tool_positions(self.t0 + self.h)
         with m._threads():
             nbad, _ = ex._elements_parallel(
                 x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
@@ -317,13 +396,20 @@ class QuasiStatic:
                 + float(np.linalg.norm(r.ravel()[~self.free])))
 
     def newton(self, x):
-        """Newton iterations from x; returns (converged, x, iterations)."""
+        """Newton iterations from x (and the tool travels ``self.s``); returns
+        (converged, x, iterations)."""
         p = self.p
         free = self.free
+        nt = len(self.ftools)
+
+        def norm(r):
+            rt = self.tool_residual() if nt else np.zeros(0)
+            return math.sqrt(float(np.sum(r.ravel()[free] ** 2)) + float(np.sum(rt ** 2)))
+
         r, ok = self.evaluate(x)
         if not ok:
             return False, x, 0
-        res = [float(np.linalg.norm(r.ravel()[free]))]
+        res = [norm(r)]
         self.last_residuals = res
         for it in range(p["max_iterations"] + 1):
             tol = p["rtol"] * self.reference_force(r) + p["atol"]
@@ -331,24 +417,41 @@ class QuasiStatic:
                 return True, x, it
             if it == p["max_iterations"] or not math.isfinite(res[-1]):
                 break
+            if nt and self._touch(x):      # a tool lost contact: put it back, re-evaluate
+                r, ok = self.evaluate(x)
+                res.append(norm(r))
+                continue
             K = self.tangent(x)
             Kff = K[free][:, free]
+            rhs = -r.ravel()[free]
+            if nt:
+                Kus, Ksu, Kss = self.tool_blocks()
+                Kff = sp.bmat([[Kff, Kus[free]], [Ksu[:, free], Kss]], format="csr")
+                rhs = np.concatenate([rhs, -self.tool_residual()])
+            near = None
+            if self.solver.kind != "direct":
+                near = rigid_modes(x)[free]
+                if nt:
+                    near = np.vstack([near, np.zeros((nt, near.shape[1]))])
+            sol = self.solver.solve(Kff, rhs, near)
             dx = np.zeros(3 * self.nn)
-            dx[free] = self.solver.solve(Kff, -r.ravel()[free],
-                                         rigid_modes(x)[free] if self.solver.kind != "direct"
-                                         else None)
+            dx[free] = sol[:int(free.sum())]
             dx = dx.reshape(-1, 3)
-            s = 1.0
+            ds = sol[int(free.sum()):]
+            s_start = self.s.copy()
+            step = 1.0
             for _ in range(p["line_search"] + 1):
-                xt = x + s * dx
+                xt = x + step * dx
+                self.s = s_start + step * ds
                 rt, ok = self.evaluate(xt)
-                rn = float(np.linalg.norm(rt.ravel()[free]))
-                if ok and math.isfinite(rn) and rn <= (1.0 - 1e-4 * s) * res[-1]:
+                rn = norm(rt)
+                if ok and math.isfinite(rn) and rn <= (1.0 - 1e-4 * step) * res[-1]:
                     break
-                s *= 0.5
+                step *= 0.5
                 self.stats["line_search_halvings"] += 1
             else:
                 if not (ok and math.isfinite(rn)):
+                    self.s = s_start
                     self.evaluate(x)
                     return False, x, it + 1
             x, r = xt, rt
@@ -388,6 +491,8 @@ class QuasiStatic:
         m.vhalf[:] = self.velocity
         m.tool_pos[:] = self.pos1
         m.tool_vel[:] = dpos / h
+        m.tools_arr[6][self.ftools] = self.s
+        m.tools_arr[7][self.ftools] = (self.s - self.s0) / h
         self.reaction = reac
         self.fload_last = self.fload.copy()
         self.stats["load_steps"] += 1
@@ -402,6 +507,7 @@ class QuasiStatic:
         m.ct[7][:] = self.tt0
         m.work[:, 15:39] = self.hg0
         m.ehg[:] = self.ehg0
+        self.s = self.s0.copy()
         self.evaluate(self.x0)          # element state at x0 (hourglass from hg0)
         m.ct[7][:], m.ct[8][:], m.ct[9][:] = self.tt0, self.pr_p0, self.fc_pairs0
         m.fint[:], m.fcon[:] = self.fint0, self.fcon0
@@ -451,7 +557,7 @@ class QuasiStatic:
 
     # -- state ------------------------------------------------------------------------
     def snapshot(self):
-        return {"h_next": self.h_next, "velocity": self.velocity.copy(),
+        return {"h_next": self.h_next, "velocity": self.velocity.copy(), "s": self.s.copy(),
                 "reaction": None if self.reaction is None else self.reaction.copy(),
                 "fload_last": getattr(self, "fload_last", None),
                 "stats": dict(self.stats)}
@@ -459,6 +565,7 @@ class QuasiStatic:
     def restore(self, s):
         self.h_next = s["h_next"]
         self.velocity = s["velocity"].copy()
+        self.s = s["s"].copy()
         self.reaction = None if s["reaction"] is None else s["reaction"].copy()
         if s["fload_last"] is not None:
             self.fload_last = s["fload_last"].copy()

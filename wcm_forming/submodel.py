@@ -289,13 +289,6 @@ class FormingSubmodel(Submodel):
                                        f"(penetration {-gap.min():.4g} mm at node "
                                        f"{int(np.argmin(gap))}); place its plane on or "
                                        f"outside the stack surface"))
-        if self.params["integrator"] == "implicit":
-            for i, tool in enumerate(self.tools):
-                if tool["force"] is not None:
-                    problems.append((f"tools[{i}].force", "a force-controlled tool needs "
-                                     "forming.integrator = \"explicit\" (its rigid-body "
-                                     "motion is not an unknown of the quasi-static solve); "
-                                     "prescribe its velocity or displacement"))
         names = [t["name"] for t in self.tools]
         for name in {n for n in names if names.count(n) > 1}:
             problems.append(("tools", f"tool name '{name}' is used twice"))
