@@ -273,7 +273,10 @@ class MonolithicCoupling(_Coupled):
             else:
                 Gv = volume_coupling_from(elem[0], self.mesh.cells, nn)
             G = Gv - face_coupling_matrix(x, loaded, nn)
-            A, b, fixed, p_fix, s = fluid.saturated_system(t, dt)
+            try:
+                A, b, fixed, p_fix, s = fluid.saturated_system(t, dt)
+            except RunError:   # e.g. a Gauss point inverted that the one-point
+                return None    # element does not see: an unusable iterate
             p = np.where(fixed, p_fix, p)
             fp = G @ p
             r_u = r_u.ravel() - fp
@@ -295,7 +298,7 @@ class MonolithicCoupling(_Coupled):
 
         cur = residuals(x, p)
         if cur is None:
-            return False, 0, "an element inverted at the first iterate"
+            return False, 0, "an element inverted at the first iterate (forming or flow)"
         p = cur["p"]
         for k in range(prm["max_iterations"] + 1):
             self.last_residuals.append(cur["rel"])
@@ -317,7 +320,8 @@ class MonolithicCoupling(_Coupled):
                     break
                 s *= 0.5
             if trial is None:
-                return False, k + 1, "an element inverted in the line search"
+                return False, k + 1, ("an element inverted (forming or flow) all along the "
+                                      "line search")
             x, p, cur = xt, trial["p"], trial
         return False, prm["max_iterations"], (f"no convergence in "
                                               f"{prm['max_iterations']} Newton iterations")
