@@ -142,7 +142,7 @@ class MonolithicCoupling(_Coupled):
             "atol_flow": Float(1e-12, "Absolute part for the resin residual.", "mm^3/s",
                                ge=0),
             "line_search": Int(8, "Largest number of step halvings.", ge=0),
-            "direct_max_dofs": Int(60000, "Largest coupled system solved directly; above, "
+            "direct_max_dofs": Int(30000, "Largest coupled system solved directly; above, "
                                    "GMRES with a block AMG preconditioner.", ge=1),
             "krylov_rtol": Float(1e-10, "Relative tolerance of the GMRES solve.", gt=0),
             "assembly": Choice(("numpy", "scikit-fem"), "numpy", "Assembly of the coupling "
@@ -360,9 +360,10 @@ class MonolithicCoupling(_Coupled):
         prm = self.params["newton"]
         nu = Kff.shape[0]
         mk = pyamg.smoothed_aggregation_solver(Kff.tocsr(), B=rigid_modes(x)[fu],
-                                               symmetry="nonsymmetric", max_coarse=500)
+                                               symmetry="nonsymmetric", max_coarse=500,
+                                               coarse_solver="splu")
         S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
-        ms = pyamg.smoothed_aggregation_solver(S, max_coarse=500)
+        ms = pyamg.smoothed_aggregation_solver(S, max_coarse=500, coarse_solver="splu")
         Mk, Ms = mk.aspreconditioner(), ms.aspreconditioner()
 
         def apply(r):

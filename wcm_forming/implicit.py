@@ -147,9 +147,12 @@ class LinearSolver:
         # 13x slower per iteration on 5.6k unknowns)
         scale = float(abs(K).max())
         symmetric = float(abs(K - K.T).max()) <= 1e-10 * scale
+        # coarse solve by sparse LU: the default dense pseudo-inverse goes through
+        # multithreaded BLAS, which on a busy 2-core machine made CG 45x slower (3.6 s
+        # instead of 0.08 s for 29 iterations on 5.6k unknowns)
         ml = pyamg.smoothed_aggregation_solver(
             K, B=near_null, symmetry="hermitian" if symmetric else "nonsymmetric",
-            max_coarse=500)
+            max_coarse=500, coarse_solver="splu")
         res = []
 
         def count(_):

@@ -136,7 +136,7 @@ SCHEMA = Section({
         "solver": Choice(("auto", "direct", "amg"), "auto", "Newton correction: sparse "
                          "direct (SuperLU), AMG-preconditioned GMRES (pyamg smoothed "
                          "aggregation), or direct up to direct_max_dofs unknowns."),
-        "direct_max_dofs": Int(60000, "Largest system solved directly with solver = "
+        "direct_max_dofs": Int(30000, "Largest system solved directly with solver = "
                                "\"auto\".", ge=1),
         "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-GMRES solve.", "1", gt=0),
         "step": Section({
