@@ -6,8 +6,10 @@ error. The scene is examples/strip.toml (pre-infiltrated strip, fibers at 90°, 
 closing at 0.05 mm/s for 1.8 s) without file outputs. Compared:
 
 - **implicit**: ``forming.integrator = "implicit"`` with the monolithic u–p coupling
-  (``coupling.scheme = "monolithic"``, default Newton tolerances, as
-  examples/strip_monolithic.toml) at coupling steps 0.1, 0.075, 0.05, 0.025, 0.0125 s;
+  (``coupling.scheme = "monolithic"``, as examples/strip_monolithic.toml) at coupling
+  steps 0.1, 0.075, 0.05, 0.025, 0.0125 s with Newton rtol = 1e-6 in both Newtons
+  (``IMPLICIT_RTOL``: the error is the time discretisation's), and once at 0.05 s with
+  the library default 1e-8;
 - **explicit**: the scene as it is (central differences, selective mass scaling to
   ``target_dt`` = 2e-5 s, mass-proportional damping α = 200/s, strong coupling IQN-ILS +
   fixed stress, coupling step 0.05 s), then with less damping and mass scaling (both
@@ -130,6 +132,10 @@ REF_DIVISIONS = (8, 16)         # reference BASE_DT / 16, checked against BASE_D
 REF_RTOL = 1e-10                # Newton tolerance of the reference runs
 TARGET = 0.01                   # the 1 %
 IMPLICIT_STEPS = (0.1, 0.075, 0.05, 0.025, 0.0125)
+# Newton tolerance of the implicit sweep (forming and coupled Newton): the error is the
+# time discretisation's (0.7 % at 0.05 s); 1e-6 saves the third Newton iteration of a step
+# and changes the answer by < 1e-7 (one run at the library default 1e-8 is printed too)
+IMPLICIT_RTOL = 1e-6
 QUICK_IMPLICIT_STEPS = (0.1, 0.05)
 # explicit runs: (label, explicit_scene keyword arguments); the first is the scene as is.
 # RAMP: coupling steps start at time.step/4 and double (commensurate with the 0.1 s
@@ -388,13 +394,16 @@ def main():
 
     rows, runs = [], {}
     log("\nimplicit (monolithic) runs ...")
-    for dt in steps:
-        case = run_case(implicit_scene(dt, end=end))
+    sweep = [(dt, IMPLICIT_RTOL, f"{dt:g}") for dt in steps]
+    sweep.append((BASE_DT, None, f"{BASE_DT:g} rtol 1e-8"))
+    for dt, rtol, label in sweep:
+        case = run_case(implicit_scene(dt, end=end, rtol=rtol))
         e = errors(case, ref, times)
         e["all"] = error_all(case, ref)
         e["win"] = error_all(case, ref, times[0])
-        rows.append(row_of("implicit", f"{dt:g}", {"dt": dt}, case, e))
-        runs[("implicit", dt)] = case
+        rows.append(row_of("implicit", label, {"dt": dt}, case, e))
+        if rtol is not None:
+            runs[("implicit", dt)] = case
         log(f"  dt = {dt:g} s: error {e['error']:.3e} (e_p {e['p']:.3e}, e_ux {e['ux']:.3e}), "
             f"{case['cpu_s']:.1f} s CPU, {case['wall_s']:.1f} s wall")
     check = reference_check(ref_all, runs.get(("implicit", BASE_DT / 4)), times, log)

@@ -128,6 +128,20 @@ def source_jacobian(x, cells, phi, pore=True, element_integrals=None):
     return sp.csr_matrix((ge.ravel(), (rows.ravel(), cols.ravel())), shape=(n, 3 * n))
 
 
+def _direct_solve(J, rhs):
+    """SuperLU on the coupled Jacobian. Both diagonal blocks (K, A) are positive, so the
+    static diagonal pivots of ``SymmetricMode`` work and keep the structurally symmetric
+    fill small (strip, 3.5k unknowns: 18 ms instead of 29 ms per factorisation, 592k
+    instead of 829k entries); if the solve's residual says otherwise, partial pivoting."""
+    try:
+        x = spla.splu(J, diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(rhs)
+        if np.linalg.norm(J @ x - rhs) <= 1e-8 * max(float(np.linalg.norm(rhs)), 1e-300):
+            return x
+    except RuntimeError:
+        pass
+    return spla.splu(J).solve(rhs)
+
+
 @coupling_schemes.register("monolithic")
 class MonolithicCoupling(_Coupled):
     """Coupled u–p Newton for the implicit forming integrator (module doc)."""
@@ -340,8 +354,8 @@ class MonolithicCoupling(_Coupled):
         n = J.shape[0]
         if n <= prm["direct_max_dofs"]:
             d = np.abs(J.diagonal())
-            J = J + sp.diags(1e-13 * d.max() * np.ones(n))   # as the forming's shift
-            sol = spla.splu(J.tocsc()).solve(rhs)
+            J = (J + sp.diags(1e-13 * d.max() * np.ones(n))).tocsc()  # as the forming's
+            sol = _direct_solve(J, rhs)
         else:
             sol = self._block_gmres(Kff, G, Gt, App, J.tocsr(), rhs, x, fu)
         dx = np.zeros(3 * self.mesh.n_nodes)
