@@ -43,6 +43,7 @@ import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError, SceneError
 from wcm_core.plugins import coupling_schemes
+from wcm_core.reproducible import fixed_seed
 from wcm_core.schema import Bool, Choice, Float, Int, Regions, Section
 
 from .fluid_force import _N, _grad_n
@@ -373,11 +374,12 @@ class MonolithicCoupling(_Coupled):
 
         prm = self.params["newton"]
         nu = Kff.shape[0]
-        mk = pyamg.smoothed_aggregation_solver(Kff.tocsr(), B=rigid_modes(x)[fu],
-                                               symmetry="nonsymmetric", max_coarse=500,
-                                               coarse_solver="splu")
         S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
-        ms = pyamg.smoothed_aggregation_solver(S, max_coarse=500, coarse_solver="splu")
+        with fixed_seed():      # reproducible hierarchies (wcm_core.reproducible)
+            mk = pyamg.smoothed_aggregation_solver(Kff.tocsr(), B=rigid_modes(x)[fu],
+                                                   symmetry="nonsymmetric", max_coarse=500,
+                                                   coarse_solver="splu")
+            ms = pyamg.smoothed_aggregation_solver(S, max_coarse=500, coarse_solver="splu")
         Mk, Ms = mk.aspreconditioner(), ms.aspreconditioner()
 
         def apply(r):

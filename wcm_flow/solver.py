@@ -23,6 +23,7 @@ import scipy.sparse.linalg as spla
 from pyamg.relaxation.smoothing import change_smoothers
 
 from wcm_core.errors import RunError
+from wcm_core.reproducible import fixed_seed
 from wcm_core.schema import Choice, Float, Int, Section
 
 from . import krylov
@@ -151,11 +152,10 @@ class AMGSolver:
         smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": degree})
         t0 = time.perf_counter()
         # pyamg may compact its input in place (evolution strength): give it a copy
-        self.ml = pyamg.smoothed_aggregation_solver(A.copy(), B=np.ones((A.shape[0], 1)),
-                                                    strength=strength, max_coarse=500,
-                                                    coarse_solver="splu",
-                                                    presmoother=PRE, postsmoother=POST,
-                                                    smooth=smooth)
+        with fixed_seed():   # pyamg's spectral-radius estimate starts from a random vector
+            self.ml = pyamg.smoothed_aggregation_solver(
+                A.copy(), B=np.ones((A.shape[0], 1)), strength=strength, max_coarse=500,
+                coarse_solver="splu", presmoother=PRE, postsmoother=POST, smooth=smooth)
         self.stats["setup_time"] += time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.base_iterations = None

@@ -40,6 +40,7 @@ import scipy.sparse.linalg as spla
 from numba import njit
 
 from wcm_core.errors import RunError
+from wcm_core.reproducible import fixed_seed
 
 from . import explicit as ex
 from .stiffness import StiffnessPattern, element_stiffness
@@ -150,9 +151,10 @@ class LinearSolver:
         # coarse solve by sparse LU: the default dense pseudo-inverse goes through
         # multithreaded BLAS, which on a busy 2-core machine made CG 45x slower (3.6 s
         # instead of 0.08 s for 29 iterations on 5.6k unknowns)
-        ml = pyamg.smoothed_aggregation_solver(
-            K, B=near_null, symmetry="hermitian" if symmetric else "nonsymmetric",
-            max_coarse=500, coarse_solver="splu")
+        with fixed_seed():      # reproducible hierarchies (wcm_core.reproducible)
+            ml = pyamg.smoothed_aggregation_solver(
+                K, B=near_null, symmetry="hermitian" if symmetric else "nonsymmetric",
+                max_coarse=500, coarse_solver="splu")
         res = []
 
         def count(_):
