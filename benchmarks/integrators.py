@@ -60,39 +60,41 @@ made one after the other in one script run after a warm-up of both integrators.
 scene's explicit run: a smoke test, not a measurement. ``--out`` receives
 integrators.json and a work–precision plot integrators.png.
 
-Measured (2026-12-12, commit f9f493c, benchmarks/integrators.out.txt)
----------------------------------------------------------------------
+Measured (2026-12-12, benchmarks/integrators.out.txt; CPU seconds, one thread)
+--------------------------------------------------------------------------------
 - Reference: observed order 1.00 for p, u_x and F (0.05/4, /8, /16 s); its estimated
   error 4.8e-4 (p) and 3.4e-4 (u_x), 20× below the 1 % target.
-- Implicit: first order in the coupling step (1.0–1.2), CPU time ∝ Δt^-(0.7…1.1) (Newton
-  iterations per step fall from 3.2 to 2.0). Cheapest at ≤ 1 %: Δt = 0.05 s, error 0.70 %
-  in 7.6 s CPU (0.075 s: 1.06 %). Its error is largest at the start (u_x 2.1 % at t =
-  0.1 s with Δt = 0.05 s): e_all ≤ 1 % needs Δt = 0.0125 s (0.43 %, 21 s).
+- Implicit (Newton rtol 1e-6): first order in the coupling step (1.01–1.22), CPU time
+  ∝ Δt^-(0.4…1.0) (Newton iterations per step fall from 2.3 to 1.4): 0.1 s 1.42 % in
+  2.8 s, 0.075 s 1.06 % in 3.2 s, **0.05 s 0.70 % in 4.5 s**, 0.025 s 0.33 % in 9.1 s,
+  0.0125 s 0.14 % in 13.4 s. At the default rtol 1e-8 the 0.05 s run gives the same
+  errors to 4 digits in 6.4 s (3.1 instead of 2.1 iterations per step). Its error is
+  largest at the start (u_x 2.1 % at t = 0.1 s with Δt = 0.05 s): e_all ≤ 1 % needs
+  Δt = 0.0125 s (0.43 %, 13.4 s).
 - Explicit as in the scene: e_p = 94 % at 0.6 s (the pressure twice the reference, u_x
-  4 % short). It is the damping: the error is proportional to α (α = 100/s: 47 %) and to
-  the scaled mass (target_dt 1e-5 s, a quarter of the mass: 22 %). The mass-proportional
-  damping force α M v (M is 568× the physical mass) is ~0.5 N, more than the plates'
-  friction capacity 2 τ_max A = 0.2 N; it holds back the in-plane spreading, and the
-  pressure, set by the small difference between the compaction rate (0.021/s) and the
-  in-plane stretching rate (~0.019/s), is very sensitive to that. At full mass with
-  little damping (target_dt 2e-5 s, α = 2/s) inertia takes over: the solution oscillates
-  (e_p 1.15 %, 0.98 %, 1.32 % at the probe times in three full runs, 7 % at other samples
-  from 0.6 s, 14 % at the start). Below 1 %: target_dt 1.4e-5 s with α = 3/s (0.49 %,
-  75 s CPU; but e_win 2 %) and target_dt 1e-5 s with α = 5/s (0.43 %, e_win 0.43 %,
-  84 s), both with the ramped 0.0125 s coupling step and ~5 sub-iterations per step (up
-  to 96). Explicit
-  cost ∝ (1/target_dt) × sub-iterations: ~150 µs CPU per explicit step and
-  sub-iteration, whatever the coupling step.
-- Ratio explicit/implicit CPU time at ≤ 1 %: 9.9× at the probe times (in two earlier
-  full runs 13.1×, without the target_dt 1.4e-5 s run, and 7.8×, when the oscillating
-  α = 2/s run happened to pass: which explicit run passes is partly chance, see below),
-  11.1× at e_win (target_dt 1e-5 s, α = 5/s, 84 s vs 7.6 s); no explicit run reaches
-  e_all ≤ 1 % (its start-up error at 0.1 s is 7 %). So the requirement (≥ 10×) holds at
-  about 10×, not with a margin.
-- The explicit strong runs are not bit-reproducible: two identical runs differ by 1e-10
-  MPa after one coupling step (the forming alone is reproducible; the coupled step with 2
-  sub-iterations differs at 1e-14) and the weakly damped ones by 2 % of p at 0.2 s, with
-  different sub-iteration counts (hence the spread of the α = 2/s run above).
+  4 % short), 32 s. It is the damping: the error is proportional to α (α = 100/s: 47 %)
+  and to the scaled mass (target_dt 1e-5 s, a quarter of the mass: 22 %, 84 s). The
+  mass-proportional damping force α M v (M is 568× the physical mass) is ~0.5 N, more
+  than the plates' friction capacity 2 τ_max A = 0.2 N; it holds back the in-plane
+  spreading, and the pressure, set by the small difference between the compaction rate
+  (0.021/s) and the in-plane stretching rate (~0.019/s), is very sensitive to that. At
+  full mass with little damping inertia takes over and the solution oscillates:
+  target_dt 2e-5 s, α = 2/s: 0.99 % at the probe times (1.15 %, 0.98 %, 1.32 % in
+  earlier runs) but 7 % at other samples from 0.6 s, 14 % at the start (64 s);
+  1.4e-5 s, α = 3/s: 0.56 % (e_win 2 %, 78 s); 1e-5 s, α = 5/s: 0.56 % (e_win 0.56 %,
+  83 s) — all with the ramped 0.0125 s coupling step and ~5 sub-iterations per step (up
+  to 89). Explicit cost ∝ (1/target_dt) × sub-iterations: ~150–190 µs CPU per explicit
+  step and sub-iteration, whatever the coupling step.
+- **Ratio explicit/implicit CPU time at ≤ 1 %: 14.2×** at the probe times (64.1 s at
+  0.99 % vs 4.5 s at 0.70 %; without the oscillating α = 2/s run, which passes by
+  chance, 17.3×: 78 s at 0.56 %); **18.4× at e_win** (83.3 s at 0.56 % vs 4.5 s at
+  0.70 %); no explicit run reaches e_all ≤ 1 % (its start-up error at 0.1 s is 5.5 %).
+  (Before the monolithic factorisation used static pivots and the sweep rtol 1e-6, the
+  implicit 0.05 s run took 7.6 s and the ratio was 9.9× / 11.1×.)
+- The explicit strong runs were not bit-reproducible (identical runs differed by 1e-10
+  MPa after one coupling step, weakly damped ones by 2 % of p at 0.2 s): pyamg's
+  unseeded spectral-radius estimate; fixed since (wcm_core/reproducible.py), the
+  explicit numbers above were measured before that fix.
 - Adaptive coupling steps (growth 1.5) are not commensurate with ``time.step``: the
   driver then cuts a sliver step to the next multiple of it (0.0005 s after 0.0297 s),
   the scheme grows the next step from the sliver, and the explicit pressure over a
@@ -439,9 +441,10 @@ def main():
 def summarise(rows, log):
     imp = [r for r in rows if r["run"].startswith("implicit")]
     exp = [r for r in rows if r["run"].startswith("explicit")]
-    if len(imp) > 1:
+    sweep = [r for r in imp if "rtol" not in r["run"]]
+    if len(sweep) > 1:
         log("\nimplicit cost against the coupling step (consecutive runs):")
-        for a, b in zip(imp, imp[1:]):
+        for a, b in zip(sweep, sweep[1:]):
             k = math.log(b["cpu_s"] / a["cpu_s"]) / math.log(a["dt"] / b["dt"])
             order = math.log(a["error"] / b["error"]) / math.log(a["dt"] / b["dt"])
             log(f"  {a['dt']:g} -> {b['dt']:g} s: CPU x{b['cpu_s'] / a['cpu_s']:.2f} "
