@@ -203,3 +203,24 @@ def test_bad_scene_writes_nothing(tmp_path):
     with pytest.raises(SceneError, match="field 'pressure' is not provided"):
         Simulation(s, out_dir=str(out))
     assert not out.exists()
+
+
+def test_a_limited_step_reaches_the_next_output_time_in_equal_steps():
+    """A step limit that does not divide the way to the next output time gives equal steps,
+    not a sliver at its end (0.07 + 0.03 instead of 2 × 0.05 before the grid at 0.1)."""
+    import tomllib
+
+    s = tomllib.loads(SCENE)
+    s["output"] = {"vtu": False, "plots": False}
+    sim = Simulation(s)
+    sim.scheme.max_time_step = lambda t: 0.07
+    taken = []
+    while sim.t < 0.5 - 1e-12:
+        t0 = sim.t
+        sim.step()
+        taken.append(sim.t - t0)
+    assert np.allclose(taken, 0.05)               # ceil(0.1/0.07) = 2 steps per 0.1
+    sim.scheme.max_time_step = lambda t: 0.1 / 3
+    t0 = sim.t
+    sim.step()
+    assert sim.t - t0 == pytest.approx(0.1 / 3)   # divides evenly: kept

@@ -237,10 +237,13 @@ class Simulation:
         # back onto the grid k·step after a step was shortened for an output time
         grid = (math.floor(self.t / self.time["step"] + 1e-9) + 1) * self.time["step"]
         targets = [self.time["end"], self.probes.next_time(self.t, self._tol), grid]
-        for target in targets:
-            if target is not None and self.t + dt > target - self._tol:
-                dt = target - self.t
-        return dt
+        ahead = min(t for t in targets if t is not None) - self.t
+        if dt >= ahead - self._tol:
+            return ahead
+        # a limited step: equal steps to the next target instead of a sliver at its end
+        # (an adaptive coupling step of 0.0297 s left a 0.0005 s sliver to the next output
+        # time, over which an explicit run's pressure spiked, and grew from the sliver)
+        return ahead / math.ceil(ahead / dt - 1e-9)
 
     def step(self, dt=None):
         """Advance one coupling step (default length :meth:`next_dt`); return the step taken."""
