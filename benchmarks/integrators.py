@@ -98,7 +98,8 @@ Measured (2026-12-12, benchmarks/integrators.out.txt; CPU seconds, one thread)
 - Adaptive coupling steps (growth 1.5) are not commensurate with ``time.step``: the
   driver then cuts a sliver step to the next multiple of it (0.0005 s after 0.0297 s),
   the scheme grows the next step from the sliver, and the explicit pressure over a
-  sliver step is spiky (e_p 143 % at 0.5 s in one such run); hence the ramp by 2.
+  sliver step is spiky (e_p 143 % at 0.5 s in one such run); hence the ramp by 2. (Fixed
+  since: the driver now reaches the next output time in equal steps.)
 """
 
 from __future__ import annotations

@@ -1,12 +1,22 @@
-"""The source's strip study: τ_max ∈ {1e-5, 1e-4, 1e-3} MPa on examples/strip.toml.
+"""The source's strip study: τ_max ∈ {1e-5, 1e-4, 1e-3} MPa on the strip scene.
 
-Runs the three scenes (strong coupling) and plots, along the centreline at t = 0.6 s and
-1.8 s, the in-plane displacement, the perpendicular strain and the pressure, plus the
-punch reaction (effective, fluid, total) against time. Expected (DESIGN §7): low τ_max →
-global slip, strain develops inside-out; high τ_max → strain starts at the vent and
-moves inwards (outside-in), higher pressures.
+Runs the three scenes and plots, along the centreline at t = 0.6 s and 1.8 s, the
+in-plane displacement, the perpendicular strain and the pressure, plus the punch reaction
+(effective, fluid, total) against time. Expected (DESIGN §7): low τ_max → global slip,
+strain develops inside-out; high τ_max → strain starts at the vent and moves inwards
+(outside-in), higher pressures.
 
     python examples/strip_study.py [--out out/strip_study] [--tau 1e-5 1e-4 1e-3]
+                                   [--scheme monolithic|explicit]
+
+``--scheme monolithic`` (default) runs examples/strip_monolithic.toml (implicit forming,
+monolithic u–p; ~7 s CPU per case, 0.7 % from the fine reference at τ_max = 1e-4 by
+benchmarks/integrators.py); ``explicit`` runs examples/strip.toml (explicit forming,
+strong coupling), whose damping of 200/s on the scaled mass puts the pressure about 2×
+too high at τ_max = 1e-4 (see the warning in that file). Measured with the monolithic
+scheme (peak pressure / largest u_x at 1.8 s): τ_max = 1e-5: 0.047 MPa / 3.34 mm;
+1e-4: 0.053 MPa / 3.30 mm; 1e-3: 0.111 MPa / 3.06 mm, 3.1–3.2 Newton iterations per step,
+no cut-backs (the explicit strong run needs 0.01 s steps at the start with 1e-3).
 """
 
 import argparse
@@ -27,8 +37,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/strip_study")
     ap.add_argument("--tau", type=float, nargs="+", default=[1e-5, 1e-4, 1e-3])
+    ap.add_argument("--scheme", choices=("monolithic", "explicit"), default="monolithic")
     args = ap.parse_args()
-    with open(os.path.join(HERE, "strip.toml"), "rb") as fh:
+    name = "strip_monolithic.toml" if args.scheme == "monolithic" else "strip.toml"
+    with open(os.path.join(HERE, name), "rb") as fh:
         base = tomllib.load(fh)
     results = {}
     for tau in args.tau:
@@ -36,10 +48,11 @@ def main():
         scene["scene"]["name"] = f"strip_tau{tau:g}"
         for tool in scene["tools"]:
             tool["friction"]["tau_max"] = tau
-        # sticking plates (τ_max = 1e-3) make the start of the motion stiff: the first
-        # 0.05 s step does not converge in 30 (or 100) sub-iterations, 0.01 s steps do;
-        # the adaptive step cuts back where needed and grows again
-        scene["coupling"]["step"] = {"adaptive": True, "min": 1e-4}
+        if args.scheme == "explicit":
+            # sticking plates (τ_max = 1e-3) make the start of the motion stiff: the first
+            # 0.05 s step does not converge in 30 (or 100) sub-iterations, 0.01 s steps
+            # do; the adaptive step cuts back where needed and grows again
+            scene["coupling"]["step"] = {"adaptive": True, "min": 1e-4}
         t0 = time.perf_counter()
         try:
             res = wcm_core.run(scene, out_dir=os.path.join(args.out, f"tau{tau:g}"),
