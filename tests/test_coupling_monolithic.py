@@ -18,6 +18,7 @@ from wcm_core.output import read_csv
 from wcm_coupling.cases import (
     bottom_line,
     column_nodes,
+    ref,
     run_terzaghi,
     squeeze_strip_scene,
     terzaghi_scene,
@@ -279,3 +280,59 @@ def test_coupling_log_has_one_row_per_newton_iteration(tmp_path):
     assert max(per_step) == c["max_iterations"] and min(per_step) >= 1
     h = read_csv(tmp_path / "history.csv")
     assert np.array_equal(h["coupling.iterations"][1:], per_step)
+
+
+# -- a force-controlled press on a consolidating column ------------------------------------
+
+def press_column(scheme, integrator="implicit", end=2.0, p0=0.002):
+    """The Terzaghi column mirrored: drained at the bottom (vent), loaded on top by a
+    force-controlled press of p0 N (on 1 mm²) instead of a boundary force. At first the
+    resin carries the whole press force on the undrained top face; the press must
+    balance contact + resin force, so its face load is p0 throughout."""
+    scene = terzaghi_scene(scheme="strong", end=end, p0=p0)
+    scene["forming"] = {"integrator": integrator}
+    scene["coupling"] = {"scheme": scheme}
+    scene["boundary"] = [b for b in scene["boundary"] if b.get("force") is None]
+    scene["tools"] = [{"name": "press", "side": "top", "force": p0, "mass": 1e-6}]
+    scene["flow"]["vents"] = ["bottom"]
+    return scene
+
+
+def test_force_controlled_press_consolidates_as_the_series():
+    p0 = 0.002
+    r = ref("terzaghi")
+    profiles = {round(q["T_v"], 6): q for q in r["profiles"]}
+    U = {round(u["T_v"], 6): u["U"] for u in r["U"]}
+    sim = Simulation(press_column("monolithic"))
+    pts = sim.mesh.points
+    col = np.flatnonzero((pts[:, 0] == 0.0) & (pts[:, 1] == 0.0))
+    col = col[np.argsort(pts[col, 2])]
+    depth = pts[col, 2] / 10.0                      # from the drained bottom
+    top = sim.mesh.node_sets["top"]
+    seen = set()
+    while not sim.done:
+        sim.step()
+        T = round(sim.t / 10.0, 6)
+        if T not in (0.05, 0.2):
+            continue
+        seen.add(T)
+        p = np.asarray(sim.registry.read("pressure"))[col] / p0
+        pref = np.interp(depth, r["z_over_H"], profiles[T]["p_over_p0"])
+        f = next(m for m in sim.submodels if m.section == "forming")
+        s = -float((f.x[top, 2] - f.X[top, 2]).mean()) / (p0 * 10.0)
+        contact = f.diagnostics()["press.force_normal"]
+        fluid = float(np.asarray(sim.registry.read("tool_fluid_force"))[0] @ f.tools_arr[1][0])
+        print(f"T_v = {T}: max |p/p0 - ref| {np.abs(p - pref).max():.4f}, settlement {s:.4f} "
+              f"(series {U[T]:.4f}), press: contact {contact:.3e} + resin {fluid:.3e} N")
+        assert np.abs(p - pref).max() < 0.02
+        assert s == pytest.approx(U[T], rel=0.02)
+        assert contact + fluid == pytest.approx(p0, rel=1e-8)   # the press's balance
+        assert fluid > 0.5 * p0 if T == 0.05 else fluid > 0.0   # the resin carries most
+    assert seen == {0.05, 0.2}
+
+
+@pytest.mark.parametrize("scheme,integrator", [("strong", "implicit"), ("strong", "explicit"),
+                                               ("monolithic", "explicit")])
+def test_force_controlled_tools_need_the_monolithic_scheme(scheme, integrator):
+    with pytest.raises(SceneError, match=r"tools\[0\]\.force.*monolithic"):
+        Simulation(press_column(scheme, integrator))

@@ -12,7 +12,7 @@ from forming_scenes import NO_OUTPUT, compaction_scene, forming, run_steps
 from test_forming_compaction import AREA, H0, law_of
 from test_forming_tools import ELASTIC, block
 
-from wcm_core import RunError, SceneError, Simulation
+from wcm_core import RunError, Simulation
 from wcm_coupling.cases import column_nodes, ref, terzaghi_scene
 
 
@@ -302,19 +302,6 @@ def test_force_controlled_tool_settles_at_the_exact_stretch():
     s = res.summary["submodels"]["forming"]
     # quasi-static: the press's work is the stored energy (no damping)
     assert abs(s["energy_balance_error"]) < 1e-9 * s["energies"]["external_work"]
-
-
-def test_two_way_coupling_refuses_force_controlled_tools():
-    """The resin would press on the tool but its equilibrium sees the skeleton only."""
-    scene = terzaghi_scene(scheme="monolithic", end=0.1)
-    scene["forming"] = {"integrator": "implicit"}
-    scene["boundary"] = [b for b in scene["boundary"] if b.get("force") is None]
-    scene["tools"] = [{"name": "press", "side": "top", "force": [[0.0, 0.0], [0.1, 0.002]],
-                       "mass": 1e-6}]
-    for scheme in ("monolithic", "strong"):
-        scene["coupling"] = {"scheme": scheme}
-        with pytest.raises(SceneError, match=r"tools\[0\]\.force.*resin pressure"):
-            Simulation(scene)
 
 
 # -- 6. AMG-GMRES = direct ----------------------------------------------------------------

@@ -184,7 +184,7 @@ class MonolithicCoupling(_Coupled):
 
     def setup(self):
         super().setup()
-        self.refuse_force_controlled_tools()
+        self.setup_force_controlled_tools(supported=True)
         if self.solid.params.get("integrator") != "implicit":
             raise SceneError([("coupling.scheme", "\"monolithic\" needs forming.integrator "
                                "= \"implicit\" (the coupled Newton system uses its tangent)")])
@@ -272,6 +272,7 @@ class MonolithicCoupling(_Coupled):
         fext = solid.begin_implicit_step(t, dt)
         it.begin(t, dt, fext)
         loaded = self.loaded_faces()        # contact faces at the step start
+        tool_faces = list(self.contact_faces().values())
         x = it.guess()
         p = np.array(reg.read("pressure"), dtype=float)
         free_u = it.free
@@ -295,12 +296,14 @@ class MonolithicCoupling(_Coupled):
             p = np.where(fixed, p_fix, p)
             fp = G @ p
             r_u = r_u.ravel() - fp
+            r_T, W = self._tool_terms(x, p, tool_faces)
             Ap = A @ p
             r_p = np.where(fixed, 0.0, Ap + s - b)
             su = (it.reference_force(r_u.reshape(-1, 3)) + float(np.linalg.norm(fp)))
             sp_ = (float(np.linalg.norm(Ap[~fixed])) + float(np.linalg.norm(s[~fixed]))
                    + float(np.linalg.norm(b[~fixed])))
-            eu = float(np.linalg.norm(r_u[free_u])) / (prm["rtol"] * su + prm["atol_force"])
+            ru = math.hypot(float(np.linalg.norm(r_u[free_u])), float(np.linalg.norm(r_T)))
+            eu = ru / (prm["rtol"] * su + prm["atol_force"])
             ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
             phi = np.asarray(reg.read("fiber_volume_content"), dtype=float)
             D = source_jacobian(x, self.mesh.cells, phi,
@@ -308,7 +311,8 @@ class MonolithicCoupling(_Coupled):
                                 element_integrals=elem)
             return {"r_u": r_u, "r_p": r_p, "G": G, "D": D, "A": A, "fixed": fixed,
                     "p": p, "fp": fp, "eu": eu, "ep": ep, "merit": math.hypot(eu, ep),
-                    "rel": (float(np.linalg.norm(r_u[free_u])) / max(su, 1e-300),
+                    "r_T": r_T, "W": W,
+                    "rel": (ru / max(su, 1e-300),
                             float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
 
         cur = residuals(x, p)
@@ -326,10 +330,12 @@ class MonolithicCoupling(_Coupled):
                 return True, k, ""
             if k == prm["max_iterations"] or not math.isfinite(cur["merit"]):
                 break
-            dx, dp = self._correction(it.tangent(x), cur, free_u, dt, x)
+            dx, ds, dp = self._correction(it.tangent(x), cur, free_u, dt, x)
             s = 1.0
+            s_start = it.s.copy()
             for _ in range(prm["line_search"] + 1):
                 xt, pt = x + s * dx.reshape(-1, 3), p + s * dp
+                it.s = s_start + s * ds
                 trial = residuals(xt, pt)
                 if trial is not None and trial["merit"] <= (1 - 1e-4 * s) * cur["merit"]:
                     break
@@ -350,22 +356,50 @@ class MonolithicCoupling(_Coupled):
         G = cur["G"].tocsr()[fu][:, fp]
         Gt = cur["D"][fp][:, fu] / dt
         App = cur["A"].tocsr()[fp][:, fp]
+        r_u = cur["r_u"][fu]
+        nt = len(cur["r_T"])
+        if nt:   # force-controlled tools: their travels join the skeleton unknowns
+            Kus, Ksu, Kss = self.solid.implicit.tool_blocks()
+            Kff = sp.bmat([[Kff, Kus[fu]], [Ksu[:, fu], Kss]], format="csr")
+            G = sp.vstack([G, -cur["W"][:, fp]]).tocsr()
+            Gt = sp.hstack([Gt, sp.csr_matrix((len(fp), nt))]).tocsr()
+            r_u = np.concatenate([r_u, cur["r_T"]])
         J = sp.bmat([[Kff, -G], [Gt, App]], format="csc")
-        rhs = -np.concatenate([cur["r_u"][fu], cur["r_p"][fp]])
+        rhs = -np.concatenate([r_u, cur["r_p"][fp]])
         n = J.shape[0]
         if n <= prm["direct_max_dofs"]:
             d = np.abs(J.diagonal())
             J = (J + sp.diags(1e-13 * d.max() * np.ones(n))).tocsc()  # as the forming's
             sol = _direct_solve(J, rhs)
         else:
-            sol = self._block_gmres(Kff, G, Gt, App, J.tocsr(), rhs, x, fu)
+            sol = self._block_gmres(Kff, G, Gt, App, J.tocsr(), rhs, x, fu, nt)
         dx = np.zeros(3 * self.mesh.n_nodes)
         dx[fu] = sol[:len(fu)]
         dp = np.zeros(self.mesh.n_nodes)
-        dp[fp] = sol[len(fu):]
-        return dx, dp
+        dp[fp] = sol[len(fu) + nt:]
+        return dx, sol[len(fu):len(fu) + nt], dp
 
-    def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu):
+    def _tool_terms(self, x, p, tool_faces):
+        """Residuals of the force-controlled tools (contact + resin along n − F) and their
+        derivative W (k × n) with respect to p; the resin part −∮ p n da is also handed
+        to the integrator (``tool_fluid``) and published."""
+        it = self.solid.implicit
+        nn = self.mesh.n_nodes
+        if not self.force_tools:
+            return np.zeros(0), None
+        fluid = np.zeros((len(tool_faces), 3))
+        rows = []
+        for T, faces in enumerate(tool_faces):
+            F = face_coupling_matrix(x, faces, nn)
+            fluid[T] = -(F @ p).reshape(-1, 3).sum(axis=0)
+            if T in self.force_tools:
+                nrm = self.solid.tools_arr[1][T]
+                rows.append(-(F.T @ np.tile(nrm, nn)))
+        it.tool_fluid = fluid
+        self.registry.publish("tool_fluid_force", fluid, "coupling")
+        return it.tool_residual(), sp.csr_matrix(np.array(rows))
+
+    def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu, nt=0):
         """GMRES with the block lower-triangular preconditioner
         [[K̂, 0], [Gᵀ/Δt, Ŝ]] (K̂, Ŝ one AMG V-cycle each, Ŝ ≈ A + Gᵀ diag(K)⁻¹ G/Δt)."""
         import pyamg
@@ -376,7 +410,8 @@ class MonolithicCoupling(_Coupled):
         nu = Kff.shape[0]
         S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
         with fixed_seed():      # reproducible hierarchies (wcm_core.reproducible)
-            mk = pyamg.smoothed_aggregation_solver(Kff.tocsr(), B=rigid_modes(x)[fu],
+            B = np.vstack([rigid_modes(x)[fu], np.zeros((nt, 6))])
+            mk = pyamg.smoothed_aggregation_solver(Kff.tocsr(), B=B,
                                                    symmetry="nonsymmetric", max_coarse=500,
                                                    coarse_solver="splu")
             ms = pyamg.smoothed_aggregation_solver(S, max_coarse=500, coarse_solver="splu")

@@ -61,16 +61,35 @@ class _Coupled(CouplingScheme):
                     "Drag share −(1−φ)∇p of the fluid force density (output only)")
         self._publish_split()
 
-    def refuse_force_controlled_tools(self):
-        """Two-way schemes: the resin presses on the tools directly, but a force-controlled
-        tool's equilibrium (in forming) sees only the skeleton's contact force; running
-        it would be silently wrong, so it is refused."""
-        for i, tool in enumerate(self.solid.scene.get("tools") or []):
-            if tool.get("force") is not None:
-                raise SceneError([(f"tools[{i}].force", f"coupling scheme "
-                                   f"'{self.params['scheme']}': a force-controlled tool does "
-                                   "not yet feel the resin pressure on its face; prescribe "
-                                   "the tool's velocity or displacement")])
+    def setup_force_controlled_tools(self, supported):
+        """Two-way schemes: the resin presses on the tools directly, so a force-controlled
+        tool must balance its press force with contact *and* resin force. The implicit
+        integrator takes the resin's part from the field ``tool_fluid_force``; a scheme
+        that provides it passes ``supported`` True (monolithic). Elsewhere the tool would
+        be silently wrong (explicit: it does not read the field) or have no equilibrium
+        on a sub-iteration whose pressure lifts it off (strong + implicit: the Terzaghi
+        column loaded by a press failed on the second step), so it is refused."""
+        tools = self.solid.scene.get("tools") or []
+        self.force_tools = [i for i, t in enumerate(tools) if t.get("force") is not None]
+        if not self.force_tools:
+            return
+        if not supported or self.solid.params.get("integrator") != "implicit":
+            i = self.force_tools[0]
+            raise SceneError([(f"tools[{i}].force", f"coupling scheme "
+                               f"'{self.params['scheme']}': a force-controlled tool must "
+                               "balance the resin pressure on its face; use "
+                               "coupling.scheme = \"monolithic\" with forming.integrator = "
+                               "\"implicit\", or prescribe the tool's velocity or "
+                               "displacement")])
+        self.registry.declare("tool_fluid_force", "global", (len(tools), 3), "N", "coupling",
+                              "Resin part of the force each tool exerts on the stack, "
+                              "−∮ p n da over the faces it presses on")
+        self.registry.publish("tool_fluid_force", np.zeros((len(tools), 3)), "coupling")
+
+    def tool_fluid_forces(self, x, p):
+        """(n_tools, 3): −∮ p n da over the faces each tool presses on (n outward)."""
+        return np.array([-face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
+                         for faces in self.contact_faces().values()]).reshape(-1, 3)
 
     def contact_faces(self):
         """Per tool, the faces it presses on: all of its side, or (when the skeleton
@@ -103,8 +122,7 @@ class _Coupled(CouplingScheme):
         if p is None or x is None or not self.tool_faces:
             return {}
         out = {}
-        for name, faces in self.contact_faces().items():
-            f = -face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
+        for name, f in zip(self.contact_faces(), self.tool_fluid_forces(x, p)):
             for i, c in enumerate("xyz"):
                 out[f"{name}.fluid_force_{c}"] = float(f[i])
                 eff = effective.get(f"{self.solid.section}.{name}.force_{c}")
@@ -204,7 +222,7 @@ class StrongCoupling(_Coupled):
 
     def setup(self):
         super().setup()
-        self.refuse_force_controlled_tools()
+        self.setup_force_controlled_tools(supported=False)
         sub = self.params["subiterations"]
         if sub["min"] > sub["max"]:
             raise SceneError([("coupling.subiterations.min", f"min = {sub['min']} exceeds "

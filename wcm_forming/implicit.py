@@ -278,6 +278,12 @@ class QuasiStatic:
         h_ptr, h_t, h_v = m.hist
         self.fpress = np.array([ex.history_value(tl[11][T], h_ptr, h_t, h_v, t + h)[0]
                                 for T in self.ftools])
+        # the resin's push on the tool faces (a two-way coupling publishes it, as the
+        # resin's part of the force each tool exerts on the stack): part of the balance
+        reg = m.registry
+        fluid = reg.get("tool_fluid_force") if reg.has("tool_fluid_force") else None
+        self.tool_fluid = (np.zeros((len(tl[0]), 3)) if fluid is None
+                           else np.array(fluid, dtype=float))
 
     def guess(self):
         """Start of the Newton iteration: prescribed values at t + h, free components
@@ -311,13 +317,14 @@ class QuasiStatic:
         return moved
 
     def tool_residual(self):
-        """(force of each force-controlled tool on the stack)·n − F(t + h), N (after
-        :meth:`evaluate`)."""
+        """(force of each force-controlled tool on the stack: contact + resin)·n − F(t + h),
+        N (after :meth:`evaluate`; the resin part is ``self.tool_fluid``)."""
         m = self.m
         out = np.empty(len(self.ftools))
         for k, T in enumerate(self.ftools):
             sel = m.ct[1] == T
-            out[k] = float(m.ct[9][sel].sum(axis=0) @ m.tools_arr[1][T]) - self.fpress[k]
+            f = m.ct[9][sel].sum(axis=0) + self.tool_fluid[T]
+            out[k] = float(f @ m.tools_arr[1][T]) - self.fpress[k]
         return out
 
     def tool_blocks(self):
