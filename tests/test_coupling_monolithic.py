@@ -336,3 +336,25 @@ def test_force_controlled_press_consolidates_as_the_series():
 def test_force_controlled_tools_need_the_monolithic_scheme(scheme, integrator):
     with pytest.raises(SceneError, match=r"tools\[0\]\.force.*monolithic"):
         Simulation(press_column(scheme, integrator))
+
+
+def test_block_amg_gmres_gives_the_direct_answer():
+    """Above newton.direct_max_dofs the coupled system is solved by GMRES with the block
+    lower-triangular AMG preconditioner: the same Newton answer as SuperLU."""
+    out = {}
+    for name, limit in (("direct", 10**9), ("gmres", 1)):
+        scene = terzaghi_scene(scheme="monolithic", end=0.25, nz=6)
+        scene["forming"] = {"integrator": "implicit"}
+        scene["coupling"] = {"scheme": "monolithic", "newton": {"direct_max_dofs": limit}}
+        sim = Simulation(scene)
+        while not sim.done:
+            sim.step()
+        res = sim.finish()
+        out[name] = (np.asarray(sim.registry.read("pressure")),
+                     np.asarray(sim.registry.read("displacement")), res.summary["coupling"])
+    (pd, ud, cd), (pg, ug, cg) = out["direct"], out["gmres"]
+    print("GMRES iterations", cg.get("krylov_iterations"), "Newton", cg["iterations"],
+          "vs", cd["iterations"])
+    assert cg.get("krylov_iterations", 0) > 0 and "krylov_iterations" not in cd
+    assert np.abs(pg - pd).max() < 1e-8 * np.abs(pd).max()
+    assert np.abs(ug - ud).max() < 1e-8 * np.abs(ud).max()
