@@ -120,7 +120,7 @@ def rigid_modes(x):
 
 
 class LinearSolver:
-    """Newton corrections: SuperLU up to ``direct_max_dofs`` unknowns, else GMRES with a
+    """Newton corrections: SuperLU up to ``direct_max_dofs`` unknowns, else CG/GMRES with a
     pyamg smoothed-aggregation preconditioner (built per call: the tangent changes)."""
 
     def __init__(self, kind, direct_max_dofs, rtol, maxiter=400):
@@ -170,7 +170,7 @@ class LinearSolver:
         self.stats["krylov_iterations"] += len(res)
         rel = float(np.linalg.norm(b - K @ x)) / max(float(np.linalg.norm(b)), 1e-300)
         if not rel <= 10 * self.rtol:
-            raise RunError(f"forming (implicit): the AMG-GMRES solve of the Newton "
+            raise RunError(f"forming (implicit): the AMG-Krylov solve of the Newton "
                            f"correction stopped at relative residual {rel:.3g} after "
                            f"{len(res)} iterations (target {self.rtol:g}); try "
                            f"forming.implicit.solver = \"direct\"",

@@ -134,11 +134,11 @@ SCHEMA = Section({
         "line_search": Int(8, "Largest number of step halvings of the backtracking line "
                            "search.", ge=0),
         "solver": Choice(("auto", "direct", "amg"), "auto", "Newton correction: sparse "
-                         "direct (SuperLU), AMG-preconditioned GMRES (pyamg smoothed "
+                         "direct (SuperLU), AMG-preconditioned CG/GMRES (pyamg smoothed "
                          "aggregation), or direct up to direct_max_dofs unknowns."),
         "direct_max_dofs": Int(30000, "Largest system solved directly with solver = "
                                "\"auto\".", ge=1),
-        "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-GMRES solve.", "1", gt=0),
+        "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-Krylov solve.", "1", gt=0),
         "step": Section({
             "initial": Float(None, "First load step (default: the coupling step).", "s",
                              gt=0),
