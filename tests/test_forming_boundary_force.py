@@ -45,6 +45,16 @@ def balance_ratio(f, emax):
     return abs(f.energy_balance_error()[0]) / emax, emax
 
 
+def worst_balance(sim):
+    """Run to the end; the largest balance_ratio over the coupling steps."""
+    worst = emax = 0.0
+    while not sim.done:
+        sim.step()
+        ratio, emax = balance_ratio(forming(sim), emax)
+        worst = max(worst, ratio)
+    return worst
+
+
 def svk_stretch(nominal_stress):
     """Uniaxial stretch of the St Venant–Kirchhoff law (ν = 0) under a nominal stress:
     P = λ S = E λ (λ² − 1)/2."""
@@ -87,11 +97,7 @@ def test_force_loaded_element_is_not_flagged_unstable(damping):
     error oscillates (≈ (ωΔt)²/4 of the mode's energy) but stays well below the
     tolerance of the largest energy; the run goes on (it stopped at 55 steps before)."""
     sim = Simulation(cube_scene(0.1, damping=damping, end=0.005, step=1e-4))
-    worst = emax = 0.0
-    while not sim.done:
-        sim.step()
-        ratio, emax = balance_ratio(forming(sim), emax)
-        worst = max(worst, ratio)
+    worst = worst_balance(sim)
     assert sim.finish().summary["status"] == "completed"
     assert forming(sim).summary()["explicit_steps"] > 400
     assert worst < 0.15
@@ -103,11 +109,7 @@ def test_undamped_free_mesh_does_not_pump_energy():
     excited hourglass-dominated mode until an element inverted (t ≈ 0.02 s); now the
     step only shrinks within a coupling step and grows by 2 % at most between them."""
     sim = Simulation(cube_scene(0.1, damping=0.0, end=0.05, step=1e-4, elements=2))
-    worst = emax = 0.0
-    while not sim.done:
-        sim.step()
-        ratio, emax = balance_ratio(forming(sim), emax)
-        worst = max(worst, ratio)
+    worst = worst_balance(sim)
     assert sim.finish().summary["status"] == "completed"
     assert worst < 0.1
 

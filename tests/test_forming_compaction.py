@@ -39,7 +39,9 @@ def law_of(spec):
     return make_compaction_law({"law": spec["law"], **params})
 
 
-def run_compaction(spec, phi0, travel, **kw):
+def run_compaction(spec, phi0, travel, scene=None, **kw):
+    """Run the compaction scene (or ``scene``, e.g. the same with another integrator) and
+    record per coupling step the tool pressures against the law at the stack's φ."""
     law = law_of(spec)
     rows = []
 
@@ -53,9 +55,11 @@ def run_compaction(spec, phi0, travel, **kw):
         rows.append({"t": sim.t, "phi": phi, "tool": d["punch.force_normal"] / AREA,
                      "plate": d["plate.force_normal"] / AREA, "law": float(law.pressure(phi)),
                      "sig33": -f.sig[:, 2, 2].copy(), "law_e": law.pressure(phi_e),
-                     "dt_stable": d["dt_stable"]})
+                     "dt_stable": d.get("dt_stable")})
 
-    sim, res = run_steps(compaction_scene(spec, phi0=phi0, travel=travel, **kw), record)
+    if scene is None:
+        scene = compaction_scene(spec, phi0=phi0, travel=travel, **kw)
+    sim, res = run_steps(scene, record)
     return law, rows, sim, res
 
 

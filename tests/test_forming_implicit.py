@@ -9,7 +9,7 @@ load steps, and the errors it reports.
 import numpy as np
 import pytest
 from forming_scenes import NO_OUTPUT, compaction_scene, forming, run_steps
-from test_forming_compaction import AREA, H0, law_of
+from test_forming_compaction import AREA, run_compaction
 from test_forming_tools import ELASTIC, block
 
 from wcm_core import RunError, Simulation
@@ -49,21 +49,11 @@ PHI0 = 0.42
 
 
 def compaction_rows(scene):
-    law = law_of(COMPACTION)
-    rows = []
-
-    def record(sim):
-        f = forming(sim)
-        m = sim.mesh
-        h = f.x[m.node_sets["top"], 2].mean() - f.x[m.node_sets["bottom"], 2].mean()
-        phi = PHI0 * H0 / h
-        d = f.diagnostics()
-        rows.append((sim.t, d["punch.force_normal"], d["plate.force_normal"],
-                     AREA * float(law.pressure(phi))))
-
-    sim, res = run_steps(scene, record)
+    """(t, punch force, plate force, law p(φ) A) per coupling step, and the run result."""
+    _, rows, _, res = run_compaction(COMPACTION, PHI0, 0.72, scene=scene)
     assert res.summary["status"] == "completed"
-    return np.array(rows), res
+    return np.array([(r["t"], AREA * r["tool"], AREA * r["plate"], AREA * r["law"])
+                     for r in rows]), res
 
 
 @pytest.fixture(scope="module")

@@ -191,17 +191,7 @@ class MonolithicCoupling(_Coupled):
         if not hasattr(self.fluid, "saturated_system"):
             raise SceneError([("coupling.scheme", f"the flow submodel "
                                f"'{self.fluid.section}' has no saturated_system()")])
-        faces = [self.mesh.region_faces(r) for r in self.params["immersed"]]
-        self.immersed = np.concatenate(faces) if faces else None
-        reg = self.registry
-        reg.declare("external_force", "node", (3,), "N", "coupling",
-                    "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
-        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
-        if self.params["pressure_stabilisation"] > 0:
-            reg.declare("pressure_stabilisation", "element", (3, 3), "mm^2/MPa", "coupling",
-                        "Stabilisation tensor τ of the flow balance (undrained limit)")
-            reg.publish("pressure_stabilisation", np.zeros((self.mesh.n_elements, 3, 3)),
-                        "coupling")
+        self.setup_two_way()
         self.log = CouplingLog(self.out_dir)
         self.step_index = 0
         self.stats = {"iterations": 0, "max_iterations": 0, "steps": 0, "cutbacks": 0,
@@ -305,11 +295,11 @@ class MonolithicCoupling(_Coupled):
             ru = math.hypot(float(np.linalg.norm(r_u[free_u])), float(np.linalg.norm(r_T)))
             eu = ru / (prm["rtol"] * su + prm["atol_force"])
             ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
+            # the source derivative D is built only for a correction (_correction), not for
+            # line-search trials or the converged iterate
             phi = np.asarray(reg.read("fiber_volume_content"), dtype=float)
-            D = source_jacobian(x, self.mesh.cells, phi,
-                                pore=fluid.params.get("source") != "volume_rate",
-                                element_integrals=elem)
-            return {"r_u": r_u, "r_p": r_p, "G": G, "D": D, "A": A, "fixed": fixed,
+            return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
+                    "fixed": fixed,
                     "p": p, "fp": fp, "eu": eu, "ep": ep, "merit": math.hypot(eu, ep),
                     "r_T": r_T, "W": W,
                     "rel": (ru / max(su, 1e-300),
@@ -354,7 +344,10 @@ class MonolithicCoupling(_Coupled):
         fp = np.flatnonzero(~cur["fixed"])
         Kff = K[fu][:, fu]
         G = cur["G"].tocsr()[fu][:, fp]
-        Gt = cur["D"][fp][:, fu] / dt
+        D = source_jacobian(x, self.mesh.cells, cur["phi"],
+                            pore=self.fluid.params.get("source") != "volume_rate",
+                            element_integrals=cur["elem"])
+        Gt = D[fp][:, fu] / dt
         App = cur["A"].tocsr()[fp][:, fp]
         r_u = cur["r_u"][fu]
         nt = len(cur["r_T"])

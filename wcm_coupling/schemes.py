@@ -61,6 +61,24 @@ class _Coupled(CouplingScheme):
                     "Drag share −(1−φ)∇p of the fluid force density (output only)")
         self._publish_split()
 
+    def setup_two_way(self):
+        """Fields a two-way scheme publishes: the fluid force on the skeleton and, when
+        switched on, the pressure stabilisation tensor; the immersed faces."""
+        faces = [self.mesh.region_faces(r) for r in self.params["immersed"]]
+        self.immersed = np.concatenate(faces) if faces else None
+        reg = self.registry
+        reg.declare("external_force", "node", (3,), "N", "coupling",
+                    "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
+        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
+        if self.params["pressure_stabilisation"] > 0:
+            if not reg.has("tangent_modulus"):
+                raise SceneError([("coupling.pressure_stabilisation", "the skeleton "
+                                   "submodel publishes no 'tangent_modulus' field")])
+            reg.declare("pressure_stabilisation", "element", (3, 3), "mm^2/MPa", "coupling",
+                        "Stabilisation tensor τ of the flow balance (undrained limit)")
+            reg.publish("pressure_stabilisation", np.zeros((self.mesh.n_elements, 3, 3)),
+                        "coupling")
+
     def setup_force_controlled_tools(self, supported):
         """Two-way schemes: the resin presses on the tools directly, so a force-controlled
         tool must balance its press force with contact *and* resin force. The implicit
@@ -234,12 +252,8 @@ class StrongCoupling(_Coupled):
         relax = sub["relaxation"]
         self.acc = relaxations.get(relax["name"])({k: v for k, v in relax.items()
                                                    if k != "name"})
-        faces = [self.mesh.region_faces(r) for r in self.params["immersed"]]
-        self.immersed = np.concatenate(faces) if faces else None
+        self.setup_two_way()
         reg = self.registry
-        reg.declare("external_force", "node", (3,), "N", "coupling",
-                    "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
-        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
         if fs is not None:
             reg.declare("fixed_stress_storage", "node", (), "mm^3/MPa", "coupling",
                         "Fixed-stress storage S_a = factor V_a / K_dr of the flow balance")
@@ -250,14 +264,6 @@ class StrongCoupling(_Coupled):
             if not reg.has("tangent_modulus"):
                 raise SceneError([("coupling.subiterations.fixed_stress", "the skeleton "
                                    "submodel publishes no 'tangent_modulus' field")])
-        if self.params["pressure_stabilisation"] > 0:
-            if not reg.has("tangent_modulus"):
-                raise SceneError([("coupling.pressure_stabilisation", "the skeleton "
-                                   "submodel publishes no 'tangent_modulus' field")])
-            reg.declare("pressure_stabilisation", "element", (3, 3), "mm^2/MPa", "coupling",
-                        "Stabilisation tensor τ of the flow balance (undrained limit)")
-            reg.publish("pressure_stabilisation", np.zeros((self.mesh.n_elements, 3, 3)),
-                        "coupling")
         self.log = CouplingLog(self.out_dir)
         self.step_index = 0
         self.stats = {"iterations": 0, "max_iterations": 0, "unconverged_steps": 0,

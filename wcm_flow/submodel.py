@@ -384,11 +384,14 @@ class FlowSubmodel(Submodel):
             data = data + stab[0]
             b = b + stab[1] @ stab[2]
         fixed = ~self.filled | self.vent | self.pin
+        return self.pattern.matrix(data), b, fixed, self._inlet_pressure(t1), \
+            self._source(asm, dt)
+
+    def _source(self, asm, dt):
+        """Skeleton source of the step (mm³/s per node), as ``flow.source`` says."""
         if self.params["source"] == "volume_rate":
-            s = np.asarray(self.registry.read("volume_rate"), dtype=float)
-        else:
-            s = (asm.pore_volume - self.pore_old) / dt
-        return self.pattern.matrix(data), b, fixed, self._inlet_pressure(t1), s
+            return np.asarray(self.registry.read("volume_rate"), dtype=float)
+        return (asm.pore_volume - self.pore_old) / dt
 
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):
@@ -402,10 +405,7 @@ class FlowSubmodel(Submodel):
         self._fs = self._fixed_stress(dt)
         self._stab = self._stabilisation(geo, dt)
         pore_new = asm.pore_volume
-        if self.params["source"] == "volume_rate":
-            s = np.asarray(self.registry.read("volume_rate"), dtype=float)
-        else:
-            s = (pore_new - self.pore_old) / dt
+        s = self._source(asm, dt)
         t1 = t + dt
         p_in = self._inlet_pressure(t1)       # backward Euler: boundary data at t + Δt
         q_in = self._inlet_flow(geo, t1)

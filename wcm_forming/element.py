@@ -199,6 +199,17 @@ def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def deformation_measures(f00, f01, f02, f10, f11, f12, f20, f21, f22):
+    """J = det F̃ and C̃ = F̃ᵀF̃ in the material frame (caa = a0·C·a0, cap = a0·C·b0, ...)
+    of F̃ = F R0ᵀ given by its components; ``(J, caa, cpp, cnn, cap, can, cpn)``."""
+    J = (f00 * (f11 * f22 - f12 * f21) + f01 * (f12 * f20 - f10 * f22)
+         + f02 * (f10 * f21 - f11 * f20))
+    return (J, f00 * f00 + f10 * f10 + f20 * f20, f01 * f01 + f11 * f11 + f21 * f21,
+            f02 * f02 + f12 * f12 + f22 * f22, f00 * f01 + f10 * f11 + f20 * f21,
+            f00 * f02 + f10 * f12 + f20 * f22, f01 * f02 + f11 * f12 + f21 * f22)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def material_point(k, phi0e, J, caa, cpp, cnn, cap, can, cpn, mem_kind, mem_row, comp_kind,
                    comp_row, tab_ptr, tab_x, tab_y, tab_m):
     """Second Piola–Kirchhoff stress S̃ (material frame) of material k at C̃ and the
@@ -285,22 +296,15 @@ def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, m
         f20 += x2 * b0
         f21 += x2 * b1
         f22 += x2 * b2
-    # J = det F̃ = det F (R0 is a rotation)
-    J = (f00 * (f11 * f22 - f12 * f21) + f01 * (f12 * f20 - f10 * f22)
-         + f02 * (f10 * f21 - f11 * f20))
+    # J = det F̃ = det F (R0 is a rotation); C̃ = F̃ᵀF̃ in the material frame
+    J, caa, cpp, cnn, cap, can, cpn = deformation_measures(f00, f01, f02, f10, f11, f12,
+                                                           f20, f21, f22)
     jac[e] = J
     if not J > 0.0:
         for a in range(8):
             fe[e, a, 0] = fe[e, a, 1] = fe[e, a, 2] = 0.0
         omega2[e] = 0.0
         return
-    # C̃ = F̃ᵀF̃ (material frame): caa = a0·C·a0, cap = a0·C·b0, ...
-    caa = f00 * f00 + f10 * f10 + f20 * f20
-    cpp = f01 * f01 + f11 * f11 + f21 * f21
-    cnn = f02 * f02 + f12 * f12 + f22 * f22
-    cap = f00 * f01 + f10 * f11 + f20 * f21
-    can = f00 * f02 + f10 * f12 + f20 * f22
-    cpn = f01 * f02 + f11 * f12 + f21 * f22
     k = mat[e]
     (s11, s22, s33, s12, s13, s23, k1, k2, k3, q12, q13, q23, t12, t13,
      t23) = material_point(k, phi0[e], J, caa, cpp, cnn, cap, can, cpn, mem_kind, mem_row,

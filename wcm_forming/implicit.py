@@ -129,18 +129,19 @@ class LinearSolver:
         self.stats = {"solves": 0, "krylov_iterations": 0, "direct": 0}
 
     def solve(self, K, b, near_null=None):
+        """Solve K x = b; ``near_null()`` gives the AMG near-nullspace (called only when
+        the AMG path is taken)."""
         n = K.shape[0]
         self.stats["solves"] += 1
         direct = self.kind == "direct" or (self.kind == "auto" and n <= self.direct_max)
         # a tiny diagonal shift keeps a rigid mode that nothing holds (all contact nodes
         # slipping, no pin) from making the factorisation singular; the residual, not
         # the correction, decides convergence, so the answer is unchanged
-        d = K.diagonal()
-        shift = 1e-12 * float(np.abs(d).max()) if n else 0.0
-        K = (K + sp.diags(np.full(n, shift))).tocsc() if direct else K.tocsr()
         if direct:
+            shift = 1e-12 * float(np.abs(K.diagonal()).max()) if n else 0.0
             self.stats["direct"] += 1
-            return spla.splu(K).solve(b)
+            return spla.splu((K + sp.diags(np.full(n, shift))).tocsc()).solve(b)
+        K = K.tocsr()
         import pyamg
 
         # the tangent is symmetric unless friction slips on the Coulomb branch: then CG
@@ -153,7 +154,8 @@ class LinearSolver:
         # instead of 0.08 s for 29 iterations on 5.6k unknowns)
         with fixed_seed():      # reproducible hierarchies (wcm_core.reproducible)
             ml = pyamg.smoothed_aggregation_solver(
-                K, B=near_null, symmetry="hermitian" if symmetric else "nonsymmetric",
+                K, B=None if near_null is None else near_null(),
+                symmetry="hermitian" if symmetric else "nonsymmetric",
                 max_coarse=500, coarse_solver="splu")
         res = []
 
@@ -209,6 +211,7 @@ class QuasiStatic:
         self.s = model.tools_arr[6][self.ftools].copy()
         self.velocity = np.zeros((self.nn, 3))
         self.reaction = None       # f_int − f_con − f_ext at the last converged state
+        self.fload_last = None     # the load of the last converged state (energy sums)
         self.last_residuals = []   # |r_free| per Newton iteration of the last load step
         self.stats = {"load_steps": 0, "newton_iterations": 0, "cutbacks": 0,
                       "max_iterations": 0, "line_search_halvings": 0}
@@ -264,7 +267,7 @@ class QuasiStatic:
         self.pos0 = self.tool_positions(t)
         self.pos1 = self.tool_positions(t + h)
         self.fload = fext + self.boundary_force(t + h)
-        self.fload0 = getattr(self, "fload_last", None)
+        self.fload0 = self.fload_last
         self.presc1 = self.prescribed(t + h)
         if self.reaction is None:     # first step: the state the set-up left
             self.fload0 = fext + self.boundary_force(t)
@@ -440,12 +443,8 @@ class QuasiStatic:
                 Kus, Ksu, Kss = self.tool_blocks()
                 Kff = sp.bmat([[Kff, Kus[free]], [Ksu[:, free], Kss]], format="csr")
                 rhs = np.concatenate([rhs, -self.tool_residual()])
-            near = None
-            if self.solver.kind != "direct":
-                near = rigid_modes(x)[free]
-                if nt:
-                    near = np.vstack([near, np.zeros((nt, near.shape[1]))])
-            sol = self.solver.solve(Kff, rhs, near)
+            sol = self.solver.solve(Kff, rhs, lambda x=x: np.vstack(
+                [rigid_modes(x)[free], np.zeros((nt, 6))]))
             dx = np.zeros(3 * self.nn)
             dx[free] = sol[:int(free.sum())]
             dx = dx.reshape(-1, 3)
@@ -571,7 +570,7 @@ class QuasiStatic:
     def snapshot(self):
         return {"h_next": self.h_next, "velocity": self.velocity.copy(), "s": self.s.copy(),
                 "reaction": None if self.reaction is None else self.reaction.copy(),
-                "fload_last": getattr(self, "fload_last", None),
+                "fload_last": None if self.fload_last is None else self.fload_last.copy(),
                 "stats": dict(self.stats)}
 
     def restore(self, s):
@@ -579,10 +578,7 @@ class QuasiStatic:
         self.velocity = s["velocity"].copy()
         self.s = s["s"].copy()
         self.reaction = None if s["reaction"] is None else s["reaction"].copy()
-        if s["fload_last"] is not None:
-            self.fload_last = s["fload_last"].copy()
-        elif hasattr(self, "fload_last"):
-            del self.fload_last
+        self.fload_last = None if s["fload_last"] is None else s["fload_last"].copy()
         self.stats = dict(s["stats"])
 
     def summary(self):

@@ -21,23 +21,15 @@ import numpy as np
 import scipy.sparse as sp
 from numba import njit, prange
 
-from .element import material_point
+from .element import deformation_measures, material_point
 
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _pk1(k, phi0e, f, mem_kind, mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m,
          out):
     """P̃ = F̃ S̃(C̃) into out (9,), row-major (i, J); F̃ given row-major in f (9,)."""
-    f00, f01, f02, f10, f11, f12, f20, f21, f22 = f[0], f[1], f[2], f[3], f[4], f[5], f[6], \
-        f[7], f[8]
-    J = (f00 * (f11 * f22 - f12 * f21) + f01 * (f12 * f20 - f10 * f22)
-         + f02 * (f10 * f21 - f11 * f20))
-    caa = f00 * f00 + f10 * f10 + f20 * f20
-    cpp = f01 * f01 + f11 * f11 + f21 * f21
-    cnn = f02 * f02 + f12 * f12 + f22 * f22
-    cap = f00 * f01 + f10 * f11 + f20 * f21
-    can = f00 * f02 + f10 * f12 + f20 * f22
-    cpn = f01 * f02 + f11 * f12 + f21 * f22
+    J, caa, cpp, cnn, cap, can, cpn = deformation_measures(f[0], f[1], f[2], f[3], f[4],
+                                                           f[5], f[6], f[7], f[8])
     r = material_point(k, phi0e, J, caa, cpp, cnn, cap, can, cpn, mem_kind, mem_row,
                        comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m)
     s11, s22, s33, s12, s13, s23 = r[0], r[1], r[2], r[3], r[4], r[5]
@@ -130,8 +122,8 @@ class StiffnessPattern:
         cols = np.tile(dofs, (1, 24)).ravel()
         n = 3 * n_nodes
         key = rows.astype(np.int64) * n + cols
-        uniq, self.inverse = np.unique(key, return_inverse=True)
-        self.inverse = self.inverse.ravel()
+        uniq, inverse = np.unique(key, return_inverse=True)
+        self.inverse = inverse.ravel()
         r, c = np.divmod(uniq, n)
         self.n = n
         self.indptr = np.searchsorted(r, np.arange(n + 1)).astype(np.int64)

@@ -688,14 +688,19 @@ class FormingSubmodel(Submodel):
         k[:, 2] = np.maximum(k[:, 2], self.kdir[:, 2])
         self.work[:, 39:42] = c * (vol * bsq)[:, None] * k
 
-    def advance(self, t, dt):
+    def _begin_step(self, t, dt):
+        """Hourglass and penalty stiffnesses of [t, t + dt], forces and step bounds."""
         self.t = t
         self._update_hourglass()
         self._update_penalty(t, t + dt)
-        self._forces(t)           # forces and step bounds with the updated stiffnesses
-        if self.implicit is not None:
-            self._advance_implicit(t, dt)
+        self._forces(t)
+
+    def advance(self, t, dt):
+        if self.implicit is not None:   # quasi-static load steps (wcm_forming.implicit)
+            self.implicit.advance(t, dt, self.begin_implicit_step(t, dt))
+            self.finish_implicit_step(t, dt)
             return
+        self._begin_step(t, dt)
         self._update_mass_scaling()
         self.fext = self._external()
         p = self.params
@@ -737,13 +742,6 @@ class FormingSubmodel(Submodel):
         self.n_steps_total += nsteps
         self._end_step(dt)
 
-    def _advance_implicit(self, t, dt):
-        """Quasi-static load steps (:class:`wcm_forming.implicit.QuasiStatic`)."""
-        # the implicit contact uses the penalty at the step end throughout the step
-        self.ct[6][:] = self.ct[11]
-        self.implicit.advance(t, dt, self._external())
-        self.finish_implicit_step(t, dt)
-
     # -- the implicit step as building blocks of a monolithic coupling --------------------
     def begin_implicit_step(self, t, dt):
         """Freeze the hourglass and penalty stiffnesses for [t, t + dt] and return the
@@ -752,10 +750,8 @@ class FormingSubmodel(Submodel):
         if self.implicit is None:
             raise RunError("forming: a monolithic coupling needs forming.integrator = "
                            "\"implicit\"", {})
-        self.t = t
-        self._update_hourglass()
-        self._update_penalty(t, t + dt)
-        self._forces(t)
+        self._begin_step(t, dt)
+        # the implicit contact uses the penalty at the step end throughout the step
         self.ct[6][:] = self.ct[11]
         return self._external()
 
