@@ -166,6 +166,8 @@ class Simulation:
             raise SceneError(problems)
         self.registry = FieldRegistry(self.mesh.n_nodes, self.mesh.n_elements)
         self._declare_core_fields()
+        for m in self.submodels:    # all declarations first: set-ups see the whole contract
+            m.declare(self.registry, self.mesh)
         for m in self.submodels:
             m.setup(self.registry, self.mesh)
         cp = self.scene["coupling"]

@@ -4,7 +4,12 @@ A submodel is a small object the driver builds when its scene section is present
 (``[forming]``, ``[flow]``, or a research code's own section). Life cycle::
 
     model = cls(section_params, scene)      # validated parameters of its section
-    model.setup(registry, mesh)             # declare/publish/require fields
+    model.declare(registry, mesh)           # declare provided / require needed fields
+    model.setup(registry, mesh)             # build, publish initial values
+
+The driver calls ``declare`` on every submodel before it calls ``setup`` on any, so a
+set-up can rely on knowing everything that will be published (e.g. the flow caches its
+assembly only if no submodel declares a moving geometry), whatever the order.
     model.advance(t, dt)                    # from t to t + dt (sub-cycles inside)
     state = model.snapshot(); model.restore(state)   # sub-iterations, restart
     model.diagnostics()                     # scalars for history.csv
@@ -45,8 +50,16 @@ class Submodel:
     def name(self):
         return self.section
 
+    def declare(self, registry, mesh):
+        """Declare the fields this submodel provides and require those it needs.
+
+        Called on all submodels before any :meth:`setup`; publish nothing here.
+        """
+        self.registry = registry
+        self.mesh = mesh
+
     def setup(self, registry, mesh):
-        """Declare provided fields, state required ones, publish initial values."""
+        """Build the state and publish initial values (all declarations are known)."""
         self.registry = registry
         self.mesh = mesh
 

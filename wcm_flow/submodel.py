@@ -362,6 +362,11 @@ class FlowSubmodel(Submodel):
         return np.bincount(self.mesh.cells[wet].ravel(), asm.gravity[wet].ravel(),
                            self.mesh.n_nodes)
 
+    @property
+    def source_is_pore_volume(self):
+        """True when the skeleton source is the pore-volume change (``flow.source``)."""
+        return self.params["source"] != "volume_rate"
+
     def saturated_system(self, t, dt):
         """The nodal balance of the step [t, t + Δt] on the registry's current geometry:
         ``(A, b, fixed, p_fixed, s)`` with

@@ -762,6 +762,76 @@ class FormingSubmodel(Submodel):
         self.volume_rate = (self._nodal_volumes(self.x) - self.volumes_prev) / dt
         self._publish()
 
+    # -- wcm_core.protocols.ImplicitSkeleton --------------------------------------------
+    @property
+    def integrator(self):
+        """``"explicit"`` or ``"implicit"`` (``forming.integrator``)."""
+        return self.params["integrator"]
+
+    @property
+    def free_dofs(self):
+        """Boolean mask (3n,) of the components not prescribed."""
+        return self.implicit.free
+
+    def begin_coupled_step(self, t, dt):
+        """Start a coupled Newton step [t, t + dt]; returns the external force at its end."""
+        fext = self.begin_implicit_step(t, dt)
+        self.implicit.begin(t, dt, fext)
+        return fext
+
+    def initial_guess(self):
+        """Positions (n, 3) to start Newton from."""
+        return self.implicit.guess()
+
+    def residual(self, x):
+        """Out-of-balance force (3n,) at x and whether every element is valid."""
+        r, ok = self.implicit.evaluate(x)
+        return r.ravel(), ok
+
+    def tangent(self, x):
+        """Tangent stiffness (3n × 3n CSR) at x (after :meth:`residual`)."""
+        return self.implicit.tangent(x)
+
+    def reference_force(self, r):
+        """Force scale of the residual r (n, 3)."""
+        return self.implicit.reference_force(np.asarray(r).reshape(-1, 3))
+
+    def tool_normals(self):
+        """Unit normals (n_tools, 3), from each tool into the stack."""
+        return self.tools_arr[1].copy()
+
+    def tool_travel(self):
+        """Travel (k,) of the force-controlled tools along their normals."""
+        return self.implicit.s.copy()
+
+    def set_tool_travel(self, s):
+        """Set the travel of the force-controlled tools."""
+        self.implicit.s = np.array(s, dtype=float)
+
+    def set_tool_fluid_force(self, force):
+        """Resin part (n_tools, 3) of the force each tool exerts on the stack."""
+        self.implicit.tool_fluid = np.array(force, dtype=float)
+
+    def tool_residual(self):
+        """Equilibrium residual (k,) of the force-controlled tools."""
+        return self.implicit.tool_residual()
+
+    def tool_blocks(self):
+        """(K_us, K_su, K_ss) couplings of the tool travels with the positions."""
+        return self.implicit.tool_blocks()
+
+    def accept_coupled_step(self, t, dt, x, load, iterations, residual):
+        """Accept x (balanced with the coupling's nodal ``load``) as the step end."""
+        it = self.implicit
+        if load is not None:
+            it.fload = it.fload + np.asarray(load).reshape(-1, 3)
+        it.accept(x)
+        it.stats["newton_iterations"] += iterations
+        it.stats["max_iterations"] = max(it.stats["max_iterations"], iterations)
+        it.step_stats = {"newton_iterations": iterations, "load_steps": 1, "cutbacks": 0,
+                         "residual": float(residual)}
+        self.finish_implicit_step(t, dt)
+
     def finish_implicit_step(self, t, dt):
         self.jac_check()
         self.t = t + dt
