@@ -1,4 +1,4 @@
-"""The ``wcm`` command line: run, validate, reference."""
+"""The ``wcm`` command line: run, validate, reference (scene keys or registry fields)."""
 
 from __future__ import annotations
 
@@ -24,6 +24,8 @@ def _parser():
     v = sub.add_parser("validate", help="check a scene without running it")
     v.add_argument("scene", help="scene TOML file")
     f = sub.add_parser("reference", help="print the reference of all scene keys (Markdown)")
+    f.add_argument("--fields", action="store_true",
+                   help="the table of registry fields instead (docs/fields.md)")
     f.add_argument("--output", help="write to this file instead of stdout")
     return p
 
@@ -44,7 +46,12 @@ def main(argv=None):
 
     try:
         if args.command == "reference":
-            text = reference_markdown()
+            if args.fields:
+                from .fields_doc import fields_markdown
+
+                text = fields_markdown()
+            else:
+                text = reference_markdown()
             if args.output:
                 with open(args.output, "w") as fh:
                     fh.write(text)
