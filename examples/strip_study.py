@@ -1,16 +1,17 @@
-"""The source's strip study: τ_max ∈ {1e-5, 1e-4, 1e-3} MPa on the strip scene.
+"""The strip study of the WCM paper: τ_max ∈ {1e-5, 1e-4, 1e-3} MPa on the strip scene.
 
 Runs the three scenes and plots, along the centreline at t = 0.6 s and 1.8 s, the
 in-plane displacement, the perpendicular strain and the pressure, plus the punch reaction
-(effective, fluid, total) against time. Expected (DESIGN §7): low τ_max → global slip,
-strain develops inside-out; high τ_max → strain starts at the vent and moves inwards
-(outside-in), higher pressures.
+(effective, fluid, total) against time. Expected, as in the strip study of "Towards
+numerical prediction of flow-induced fiber displacements during wet compression molding
+(WCM)" (KIT): low τ_max → global slip, strain develops inside-out; high τ_max → strain
+starts at the vent and moves inwards (outside-in), higher pressures.
 
     python examples/strip_study.py [--out out/strip_study] [--tau 1e-5 1e-4 1e-3]
                                    [--scheme monolithic|explicit]
 
 ``--scheme monolithic`` (default) runs examples/strip_monolithic.toml (implicit forming,
-monolithic u–p; ~7 s CPU per case, 0.7 % from the fine reference at τ_max = 1e-4 by
+monolithic u–p; ~6 s CPU per case, 0.7 % from the fine reference at τ_max = 1e-4 by
 benchmarks/integrators.py); ``explicit`` runs examples/strip.toml (explicit forming,
 strong coupling), whose damping of 200/s on the scaled mass puts the pressure about 2×
 too high at τ_max = 1e-4 (see the warning in that file). Measured with the monolithic
