@@ -48,7 +48,18 @@ def _wet(scene):
 
 def strong_scene(n_tools=2):
     """Explicit forming + flow, strong coupling with fixed-stress and pressure
-    stabilisation, under gravity."""
+    stabilisation, under gravity.
+
+    Parameters
+    ----------
+    n_tools : int
+        Number of tools (punch, plate, then side tools).
+
+    Returns
+    -------
+    dict
+        A scene as :func:`wcm_core.load_scene` takes it.
+    """
     scene = _wet(_stack(n_tools))
     scene["scene"] = {"name": "fields_strong"}
     scene["gravity"] = {"acceleration": [0.0, 0.0, -9810.0]}
@@ -61,7 +72,18 @@ def strong_scene(n_tools=2):
 
 
 def monolithic_scene(n_tools=2):
-    """Implicit forming + flow, monolithic coupling, a force-controlled press."""
+    """Implicit forming + flow, monolithic coupling, a force-controlled press.
+
+    Parameters
+    ----------
+    n_tools : int
+        Number of tools (the press first).
+
+    Returns
+    -------
+    dict
+        A scene as :func:`wcm_core.load_scene` takes it.
+    """
     scene = _wet(_stack(n_tools))
     scene["scene"] = {"name": "fields_monolithic"}
     del scene["tools"][0]["velocity"]
@@ -73,8 +95,19 @@ def monolithic_scene(n_tools=2):
 
 
 def motion_scene(n_tools=2):
-    """Prescribed closing ([motion]) + flow: the flow on a moving mesh without forming."""
-    del n_tools  # no tools
+    """Prescribed closing ([motion]) + flow: the flow on a moving mesh without forming.
+
+    Parameters
+    ----------
+    n_tools : int
+        Number of tools: unused, the scene has none (the builders share one signature).
+
+    Returns
+    -------
+    dict
+        A scene as :func:`wcm_core.load_scene` takes it.
+    """
+    del n_tools
     scene = _wet({"time": {"end": 0.1, "step": 0.05},
                   "mesh": {"size": [2.0, 1.0], "elements": [2, 1],
                            "plies": {"count": 1, "thickness": 1.0}},
@@ -117,6 +150,7 @@ class FieldRow:
 
 
 def _declared(build, n_tools):
+    """(scene name, {field: FieldSpec}) of the scene ``build(n_tools)`` once built."""
     from .driver import Simulation
 
     sim = Simulation(build(n_tools))
@@ -203,16 +237,19 @@ def fields_markdown(rows=None):
         "`gravity` with `[gravity]`, the stabilisation fields with the strong or "
         "monolithic coupling's",
         "stabilisation, `tool_fluid_force` with a force-controlled tool). Submodels "
-        "exchange these",
-        "and nothing else: read any of them with `sim.registry.read(name)`, sample them "
-        "with",
-        "`[[output.probes]]`; node and element fields are written to the ParaView files.",
+        "exchange data",
+        "through these fields; a coupling scheme also calls the protocol methods of",
+        "[architecture.md](architecture.md). Read any field between steps with "
+        "`sim.registry.read(name)`,",
+        "sample it with `[[output.probes]]`; node and element fields are written to the "
+        "ParaView files.",
         "",
         "Scenes (built by `wcm_core.fields_doc`):",
         "",
     ]
     for build in SCENES:
-        lines.append(f"- `{build.__name__}`: {' '.join(build.__doc__.split())}")
+        summary = build.__doc__.split("\n\n")[0]
+        lines.append(f"- `{build.__name__}`: {' '.join(summary.split())}")
     lines += ["", "| field | location | shape | units | owner | meaning |",
               "|---|---|---|---|---|---|"]
     for r in rows:
