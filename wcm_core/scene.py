@@ -276,5 +276,6 @@ def reference_markdown():
     head = ("# Scene reference\n\nGenerated from the schema by `wcm reference` — do not edit "
             "by hand.\nUnits: mm, N, s, t (tonne), MPa, MPa·s, mm². A table that is absent "
             "keeps all its defaults; a section of a submodel that is absent switches that "
-            "submodel off.\n\n")
+            "submodel off. The fields `output.probes` can sample: [fields.md](fields.md) "
+            "(`wcm reference --fields`).\n\n")
     return head + reference(scene_schema(builtin_only=True), level=1, keep=is_builtin) + "\n"
