@@ -6,13 +6,13 @@ A submodel is a small object the driver builds when its scene section is present
     model = cls(section_params, scene)      # validated parameters of its section
     model.declare(registry, mesh)           # declare provided / require needed fields
     model.setup(registry, mesh)             # build, publish initial values
+    model.advance(t, dt)                    # from t to t + dt (sub-cycles inside)
+    state = model.snapshot(); model.restore(state)   # sub-iterations, restart
+    model.diagnostics()                     # scalars for history.csv
 
 The driver calls ``declare`` on every submodel before it calls ``setup`` on any, so a
 set-up can rely on knowing everything that will be published (e.g. the flow caches its
 assembly only if no submodel declares a moving geometry), whatever the order.
-    model.advance(t, dt)                    # from t to t + dt (sub-cycles inside)
-    state = model.snapshot(); model.restore(state)   # sub-iterations, restart
-    model.diagnostics()                     # scalars for history.csv
 
 Register a class with :func:`register_submodel` (or ``plugins.submodels.register``).
 """
