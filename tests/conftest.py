@@ -3,5 +3,3 @@ import sys
 
 sys.path.insert(0, os.path.dirname(__file__))
 import toy_submodel  # noqa: E402,F401  (registers the test-only submodel "toy")
-
-SHARED = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", "..", "shared"))

@@ -23,13 +23,16 @@ class ToySubmodel(Submodel):
         "blow_up_at": Float(None, "Publish NaN from this time on (failure tests).", "s"),
     }, "Test-only submodel.")
 
-    def setup(self, registry, mesh):
-        super().setup(registry, mesh)
+    def declare(self, registry, mesh):
+        super().declare(registry, mesh)
         registry.declare("coordinates", "node", (3,), "mm", self.section, "current coordinates")
         registry.declare("displacement", "node", (3,), "mm", self.section, "displacement")
         registry.declare("toy_scalar", "node", (), "1", self.section, "g·x + c·t")
         registry.declare("toy_element", "element", (), "1", self.section, "element index")
         registry.require("initial_fiber_volume_content", by=self.section)
+
+    def setup(self, registry, mesh):
+        super().setup(registry, mesh)
         self.t = 0.0
         self._publish()
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import RunError, SceneError, WcmError
+from .mesh import Mesh
 from .meshbuild import check_regions, mesh_from_scene
 from .output import HistoryWriter, ProbeSet, VtkWriter, write_json
 from .output.plots import write_plots
@@ -96,6 +97,63 @@ class Sequential(CouplingScheme):
             m.advance(t, dt)
 
 
+def declare_core_fields(registry, mesh, fiber_volume_content=0.5, gravity=None):
+    """Declare and publish the fields the core provides before any submodel is built.
+
+    ``reference_coordinates`` (node), ``initial_fiber_volume_content`` (element),
+    ``material_frame_reference`` (element) and, when ``gravity`` is given, ``gravity``
+    (global). The driver calls it with the scene's ``[preform]`` and ``[gravity]``; a
+    research code or test that builds a submodel outside the driver calls it the same way.
+
+    Parameters
+    ----------
+    registry : FieldRegistry
+        A registry of ``mesh``'s size.
+    mesh : Mesh
+    fiber_volume_content : float or array_like
+        φ0, one value or one per element.
+    gravity : array_like of 3 floats, optional
+        Gravitational acceleration (mm/s²); None: no gravity field.
+
+    Returns
+    -------
+    FieldRegistry
+        ``registry``, for chaining.
+
+    Examples
+    --------
+    >>> from wcm_core import FieldRegistry, stack_mesh
+    >>> mesh = stack_mesh((1.0, 1.0), (1, 1), [1.0])
+    >>> reg = declare_core_fields(FieldRegistry(mesh.n_nodes, mesh.n_elements), mesh, 0.55)
+    >>> float(reg.read("initial_fiber_volume_content")[0])
+    0.55
+    """
+    reg = registry
+    reg.declare("reference_coordinates", "node", (3,), "mm", "core",
+                "Node coordinates of the reference (undeformed) mesh")
+    reg.publish("reference_coordinates", mesh.points, "core")
+    reg.declare("initial_fiber_volume_content", "element", (), "1", "core",
+                "Fiber volume content φ0 at t = 0 ([preform])")
+    phi0 = np.broadcast_to(np.asarray(fiber_volume_content, dtype=float),
+                           (mesh.n_elements,)).copy()
+    reg.publish("initial_fiber_volume_content", phi0, "core")
+    reg.declare("material_frame_reference", "element", (3, 3), "1", "core",
+                "Reference material frame per element: rows fiber a, perpendicular b, "
+                "normal n")
+    reg.publish("material_frame_reference", mesh.frames, "core")
+    if gravity is not None:
+        reg.declare("gravity", "global", (3,), "mm/s^2", "core", "Gravity acceleration")
+        reg.publish("gravity", np.asarray(gravity, dtype=float), "core")
+    return reg
+
+
+def _checked_mesh(mesh):
+    if not isinstance(mesh, Mesh):
+        raise SceneError([("mesh", f"Simulation(mesh=...) expects a wcm_core.Mesh, got "
+                                   f"{type(mesh).__name__}")])
+    return mesh
+
+
 @dataclass
 class RunResult:
     """What a run returns.
@@ -146,18 +204,31 @@ class Simulation:
         Show a progress bar on stderr.
     restart : str, optional
         A file written by :meth:`checkpoint`: continue from there.
+    mesh : Mesh, optional
+        A mesh built in Python (:func:`~wcm_core.mesh.stack_mesh`, :class:`~wcm_core.Mesh`
+        with its own node/element/face sets). The scene then has no ``[mesh]`` section:
+        the mesh comes from one place only, and a scene with both is refused.
 
     Raises
     ------
     SceneError
         Bad input, naming the key; nothing is written in that case.
+
+    Examples
+    --------
+    >>> from wcm_core import Simulation, stack_mesh
+    >>> mesh = stack_mesh((2.0, 2.0), (1, 1), [1.0])
+    >>> sim = Simulation({"time": {"end": 1.0, "step": 1.0},
+    ...                   "motion": {"closing_velocity": 0.1}}, mesh=mesh)
+    >>> sim.submodel("motion").thickness(1.0)
+    0.9
     """
 
-    def __init__(self, scene, out_dir=None, progress=False, restart=None):
+    def __init__(self, scene, out_dir=None, progress=False, restart=None, mesh=None):
         load_plugins()
         self.wall0 = _time.perf_counter()
-        self.scene = load_scene(scene)
-        self.mesh = mesh_from_scene(self.scene)
+        self.scene = load_scene(scene, external_mesh=mesh is not None)
+        self.mesh = mesh_from_scene(self.scene) if mesh is None else _checked_mesh(mesh)
         check_regions(self.scene, self.mesh)
         classes = active_submodels(self.scene)
         self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
@@ -165,7 +236,10 @@ class Simulation:
         if problems:
             raise SceneError(problems)
         self.registry = FieldRegistry(self.mesh.n_nodes, self.mesh.n_elements)
-        self._declare_core_fields()
+        declare_core_fields(self.registry, self.mesh,
+                            self.scene["preform"]["fiber_volume_content"],
+                            None if self.scene.get("gravity") is None
+                            else self.scene["gravity"]["acceleration"])
         for m in self.submodels:    # all declarations first: set-ups see the whole contract
             m.declare(self.registry, self.mesh)
         for m in self.submodels:
@@ -203,23 +277,19 @@ class Simulation:
                                         "[{elapsed}<{remaining}]")
         self._record()
 
-    # -- set-up ---------------------------------------------------------------------
-    def _declare_core_fields(self):
-        reg = self.registry
-        reg.declare("reference_coordinates", "node", (3,), "mm", "core",
-                    "Node coordinates of the reference (undeformed) mesh")
-        reg.publish("reference_coordinates", self.mesh.points, "core")
-        reg.declare("initial_fiber_volume_content", "element", (), "1", "core",
-                    "Fiber volume content φ0 at t = 0 ([preform])")
-        phi0 = np.full(self.mesh.n_elements, self.scene["preform"]["fiber_volume_content"])
-        reg.publish("initial_fiber_volume_content", phi0, "core")
-        reg.declare("material_frame_reference", "element", (3, 3), "1", "core",
-                    "Reference material frame per element: rows fiber a, perpendicular b, "
-                    "normal n")
-        reg.publish("material_frame_reference", self.mesh.frames, "core")
-        if self.scene.get("gravity") is not None:
-            reg.declare("gravity", "global", (3,), "mm/s^2", "core", "Gravity acceleration")
-            reg.publish("gravity", np.asarray(self.scene["gravity"]["acceleration"]), "core")
+    def submodel(self, name):
+        """The active submodel switched on by the scene section ``name``.
+
+        Raises
+        ------
+        KeyError
+            If no active submodel has that section, naming the active ones.
+        """
+        for m in self.submodels:
+            if m.section == name:
+                return m
+        active = ", ".join(m.section for m in self.submodels) or "none"
+        raise KeyError(f"no active submodel '{name}' in this scene; active: {active}")
 
     # -- stepping ---------------------------------------------------------------------
     @property

@@ -68,27 +68,10 @@ def volumes(points, cells):
     return jacobian_determinants(points, cells, GAUSS2).sum(axis=1)
 
 
-def inverse_map(xe, x, iterations=20, tol=1e-12):
-    """Natural coordinates of the physical point ``x`` in the hex with corners ``xe`` (8, 3).
-
-    Newton on x(ξ) = Σ N_a(ξ) x_a; returns ``(xi, converged)``.
-    """
-    xi = np.zeros(3)
-    for _ in range(iterations):
-        r = shape_functions(xi) @ xe - x
-        J = xe.T @ shape_gradients(xi)             # dx/dξ (3, 3)
-        try:
-            d = np.linalg.solve(J, r)
-        except np.linalg.LinAlgError:
-            return xi, False
-        xi = xi - d
-        if np.max(np.abs(d)) < tol:
-            return xi, True
-    return xi, bool(np.max(np.abs(d)) < 1e-8)
-
-
 def inverse_map_batch(xe, x, iterations=25, tol=1e-12):
-    """Vectorised :func:`inverse_map`: corners ``xe`` (P, 8, 3), points ``x`` (P, 3).
+    """Natural coordinates of points ``x`` (P, 3) in hexes with corners ``xe`` (P, 8, 3).
+
+    Newton on x(ξ) = Σ N_a(ξ) x_a for all points at once.
 
     Returns
     -------

@@ -44,8 +44,8 @@ class PrescribedMotion(Submodel):
     }, "Prescribed kinematics: uniform closing of the thickness. Present: the stack moves "
        "(do not combine with [forming]).")
 
-    def setup(self, registry, mesh):
-        super().setup(registry, mesh)
+    def declare(self, registry, mesh):
+        super().declare(registry, mesh)
         sec = self.section
         for name, loc, shape, units, doc in (
                 ("coordinates", "node", (3,), "mm", "Current node coordinates"),
@@ -57,6 +57,9 @@ class PrescribedMotion(Submodel):
                 ("volume_rate", "node", (), "mm³/s", "∫ N_a div v_s dv (flow source)")):
             registry.declare(name, loc, shape, units, sec, doc)
         registry.require("initial_fiber_volume_content", by=sec)
+
+    def setup(self, registry, mesh):
+        super().setup(registry, mesh)
         z = mesh.points[:, 2]
         self.z0 = float(z.min())
         self.h0 = float(z.max() - self.z0)

@@ -57,6 +57,27 @@ class Registry:
     def __init__(self, kind):
         self.kind = kind
         self._classes = {}
+        self._contract = None
+
+    def set_contract(self, check):
+        """Install the check every scene use of this kind must pass.
+
+        Parameters
+        ----------
+        check : callable
+            ``check(name, cls, params, path) -> [(key, message)]``, called by the scene
+            validation with the registered name, its class, its validated parameters and
+            the scene key of the table; an empty list accepts. The package that owns the
+            kernel states the contract here (e.g. wcm_forming for friction laws), so that
+            a plugin breaking it is refused with the scene key, before anything is built.
+        """
+        self._contract = check
+
+    def check_contract(self, name, cls, params, path):
+        """Problems ``[(key, message)]`` of using ``cls`` with ``params`` at ``path``."""
+        if self._contract is None:
+            return []
+        return list(self._contract(name, cls, params, path))
 
     def register(self, name, cls=None, *, replace=False):
         """Register ``cls`` under ``name``; usable as a decorator.

@@ -10,7 +10,9 @@ Examples
 --------
 >>> import numpy as np
 >>> reg = FieldRegistry(n_nodes=4, n_elements=1)
->>> reg.declare("pressure", "node", (), "MPa", owner="flow")
+>>> spec = reg.declare("pressure", "node", (), "MPa", owner="flow")
+>>> spec.units
+'MPa'
 >>> reg.publish("pressure", np.zeros(4), by="flow")
 >>> reg.read("pressure").shape
 (4,)

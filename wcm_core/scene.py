@@ -180,9 +180,17 @@ def is_builtin(cls):
     return cls.__module__.split(".")[0] in BUILTIN_PACKAGES
 
 
-def scene_schema(builtin_only=False):
-    """The full schema: core sections plus every registered submodel's sections."""
+def scene_schema(builtin_only=False, external_mesh=False):
+    """The full schema: core sections plus every registered submodel's sections.
+
+    With ``external_mesh`` the ``[mesh]`` section is optional (absent: ``None``), for
+    scenes whose mesh is passed to :class:`~wcm_core.Simulation` as ``mesh=``.
+    """
     fields = dict(CORE_SECTIONS)
+    if external_mesh:
+        fields["mesh"] = copy.copy(MESH)
+        fields["mesh"].optional = True
+        fields["mesh"].default = None
     for name, cls in submodels.items():
         if builtin_only and not is_builtin(cls):
             continue
@@ -228,19 +236,25 @@ class Scene(dict):
     path = None
     raw = None
     regions = ()
+    #: True when the mesh is not described by the scene but passed as ``mesh=``
+    external_mesh = False
 
     @property
     def base_dir(self):
         return os.path.dirname(os.path.abspath(self.path)) if self.path else os.getcwd()
 
 
-def load_scene(source):
+def load_scene(source, external_mesh=False):
     """Read and validate a scene.
 
     Parameters
     ----------
     source : str, path-like, dict or Scene
-        A TOML file, or the same content as a dict.
+        A TOML file, or the same content as a dict (the Python way to build a scene:
+        the same tables and keys as the TOML file, validated the same way).
+    external_mesh : bool
+        The mesh is given separately (``Simulation(scene, mesh=...)``): the scene must
+        not have a ``[mesh]`` section.
 
     Returns
     -------
@@ -252,6 +266,8 @@ def load_scene(source):
         Listing every problem, each with its key path and what was expected.
     """
     if isinstance(source, Scene):
+        if source.external_mesh != external_mesh:
+            raise SceneError([("mesh", _MESH_TWICE if external_mesh else _MESH_NONE)])
         return source
     path = None
     if isinstance(source, dict):
@@ -265,10 +281,19 @@ def load_scene(source):
             raise SceneError([("", f"scene file '{path}' does not exist")]) from None
         except tomllib.TOMLDecodeError as exc:
             raise SceneError([("", f"scene file '{path}' is not valid TOML: {exc}")]) from None
-    valid = validate(scene_schema(), raw)
+    if external_mesh and isinstance(raw, dict) and "mesh" in raw:
+        raise SceneError([("mesh", _MESH_TWICE)])
+    valid = validate(scene_schema(external_mesh=external_mesh), raw)
     scene = Scene(valid)
     scene.path, scene.raw, scene.regions = path, raw, list(valid.regions)
+    scene.external_mesh = external_mesh
     return scene
+
+
+_MESH_TWICE = ("the mesh is passed as Simulation(mesh=...), so the scene must not have a "
+               "[mesh] section (it would describe a second mesh); remove one of them")
+_MESH_NONE = ("this scene was loaded without a [mesh] section (external_mesh=True); pass "
+              "its mesh as Simulation(scene, mesh=...)")
 
 
 def reference_markdown():

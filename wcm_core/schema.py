@@ -352,6 +352,11 @@ class Named(Key):
         out = schema.check(params, path, ctx)
         if out is _INVALID:
             return _INVALID
+        problems = self.registry.check_contract(name, cls, out, path)
+        for p, m in problems:
+            ctx.error(p, m)
+        if problems:
+            return _INVALID
         return {self.key: name, **out}
 
 

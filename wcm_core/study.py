@@ -1,8 +1,9 @@
 """Work–precision studies: error against run time at several resolutions.
 
-Every verification case reports its error, its cost and its observed convergence order
-(DESIGN §6). :func:`convergence_table` computes the orders, :func:`write_study` writes
-the table (CSV) and a log–log plot (PNG) of error vs resolution and vs run time.
+Every verification case reports its error, its cost and its observed convergence order,
+so that a method is judged by the error it buys per second. :func:`convergence_table`
+computes the orders, :func:`write_study` writes the table (CSV) and a log–log plot (PNG)
+of error vs resolution and vs run time.
 
 Examples
 --------

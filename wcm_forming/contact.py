@@ -21,49 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wcm_core.plugins import friction_laws
-from wcm_core.schema import Float, Section
-
-
-@friction_laws.register("coulomb")
-class Coulomb:
-    """Coulomb friction with a maximal shear stress, |t_T| ≤ min(μ_f p, τ_max) (Abaqus TAUMAX).
-
-    Elastic-slip regularisation: the tangential traction grows with the slip at
-    k_t = ``stiffness_ratio`` × the normal penalty until it reaches the limit, so the
-    elastic (reversible) slip is |t_T|/k_t; beyond it the node slides.
-    """
-
-    parameters = Section({
-        "coefficient": Float(0.2, "Friction coefficient μ_f.", "1", ge=0),
-        "tau_max": Float(None, "Maximal shear stress τ_max; absent: no limit.", "MPa", gt=0),
-        "stiffness_ratio": Float(1.0, "Tangential stiffness of the elastic slip, relative to "
-                                 "the normal penalty.", "1", gt=0),
-    })
-
-    def __init__(self, params):
-        self.coefficient = params["coefficient"]
-        self.tau_max = np.inf if params["tau_max"] is None else params["tau_max"]
-        self.stiffness_ratio = params["stiffness_ratio"]
-
-
-@friction_laws.register("frictionless")
-class Frictionless(Coulomb):
-    """No tangential traction."""
-
-    parameters = Section({})
-
-    def __init__(self, params):
-        self.coefficient, self.tau_max, self.stiffness_ratio = 0.0, np.inf, 1.0
-
-
-def make_friction(spec):
-    cls = friction_laws.get(spec["law"])
-    law = cls({k: v for k, v in spec.items() if k != "law"})
-    for attr in ("coefficient", "tau_max", "stiffness_ratio"):
-        if not hasattr(law, attr):
-            raise TypeError(f"friction law '{spec['law']}' lacks '{attr}' for the kernel")
-    return law
+from .friction import Coulomb, Frictionless, make_friction  # noqa: F401  (moved there)
 
 
 class HistoryTable:

@@ -7,7 +7,15 @@ a rigid rotation changes neither E nor S. The transverse compaction law
 (:mod:`wcm_forming.compaction`) adds its own thickness term on top of the membrane
 law (see :mod:`wcm_forming.element`).
 
-Laws (registered in :data:`wcm_core.plugins.membrane_laws`):
+A law does not evaluate stress itself: the numba element kernel does, for one of the
+*kernel kinds* in :data:`KERNEL_KINDS`. A law (built in or a plugin registered in
+:data:`wcm_core.plugins.membrane_laws`) maps its own parameters onto one kind's
+parameter row with ``kernel_row() -> (kind, row)`` and gives its 6×6 stiffness at
+E = 0 with ``small_strain_stiffness()`` (used for the stable step and the contact
+penalty). A law whose kind the kernel does not know is refused with a SceneError; a
+new stress function needs a new kind in :func:`wcm_forming.element.membrane_stress`.
+
+Laws:
 
 - ``linear-elastic``: isotropic Saint Venant–Kirchhoff, S = λ tr(E) I + 2μE;
 - ``orthotropic-elastic``: S = C : E with engineering constants in the material frame;
@@ -30,10 +38,32 @@ from wcm_core.schema import Float, Section
 KIND_LINEAR, KIND_ORTHOTROPIC, KIND_UDNCF = 0, 1, 2
 #: length of a parameter row of a membrane law
 N_PARAMS = 12
+#: the kinds the element kernel evaluates, and the layout of their parameter rows
+KERNEL_KINDS = {
+    KIND_LINEAR: "isotropic Saint Venant–Kirchhoff, row = (λ, μ)",
+    KIND_ORTHOTROPIC: "orthotropic Saint Venant–Kirchhoff, row = (C11, C22, C33, C12, C13, "
+                      "C23, G12, G13, G23)",
+    KIND_UDNCF: "UD-NCF stand-in, row = (E1_tension, E1_compression, E2, E2_cubic, G12, "
+                "G12_cubic, G13, G23)",
+}
 
 
 class MembraneLaw:
-    """Base class; ``kernel_row()`` returns ``(kind, params row)`` for the element kernel."""
+    """Base class of membrane laws.
+
+    Parameters
+    ----------
+    params : dict
+        The validated parameters (the class attribute ``parameters`` is their schema).
+    path : str
+        Scene key of the material (``materials.NAME``), for error messages.
+
+    Notes
+    -----
+    Subclasses implement ``kernel_row() -> (kind, row)``: ``kind`` one of
+    :data:`KERNEL_KINDS`, ``row`` :data:`N_PARAMS` floats in that kind's layout (zero-padded);
+    and ``small_strain_stiffness()``, the 6×6 Voigt stiffness at E = 0.
+    """
 
     parameters = Section({})
     kind = -1
@@ -130,7 +160,8 @@ class UDNCF(MembraneLaw):
     Placeholder defaults (to calibrate against bias-extension, picture-frame and
     tensile tests of the actual fabric): fiber tension 2·10⁴ MPa (about 10 % of a
     carbon fiber modulus times φ, for a dry bundle that straightens first), fiber
-    compression 10 MPa, perpendicular 1 MPa (DESIGN §3.4), in-plane shear 0.2 MPa,
+    compression 10 MPa, perpendicular 1 MPa (soft: only the stitching holds the rovings
+    together across the fibers), in-plane shear 0.2 MPa,
     out-of-plane shear 0.05 MPa.
     """
 
@@ -162,9 +193,37 @@ class UDNCF(MembraneLaw):
 
 
 def make_membrane_law(spec, path):
+    """Build the membrane law of ``spec`` (a validated ``membrane`` table) and check it.
+
+    Parameters
+    ----------
+    spec : dict
+        ``{"law": name, **parameters}``.
+    path : str
+        Scene key of the material, ``materials.NAME``.
+
+    Raises
+    ------
+    SceneError
+        At ``materials.NAME.membrane.law`` when the law does not give a kernel row of a
+        kind the element kernel evaluates (:data:`KERNEL_KINDS`).
+    """
     cls = membrane_laws.get(spec["law"])
     law = cls({k: v for k, v in spec.items() if k != "law"}, path)
-    if not hasattr(law, "kernel_row"):
-        raise SceneError([(f"{path}.law", f"membrane law '{spec['law']}' has no kernel_row(); "
-                           "the explicit kernel cannot evaluate it")])
+    key = f"{path}.membrane.law"
+    kinds = "; ".join(f"{k}: {v}" for k, v in KERNEL_KINDS.items())
+    if not callable(getattr(law, "kernel_row", None)):
+        raise SceneError([(key, f"membrane law '{spec['law']}' has no kernel_row(); a law "
+                                f"maps its parameters onto a kernel kind ({kinds})")])
+    kind, row = law.kernel_row()
+    row = np.asarray(row, dtype=float)
+    if not (isinstance(kind, int | np.integer) and int(kind) in KERNEL_KINDS):
+        raise SceneError([(key, f"membrane law '{spec['law']}' asks for kernel kind "
+                                f"{kind!r}, which the element kernel does not evaluate; "
+                                f"kernel kinds: {kinds}")])
+    if row.shape != (N_PARAMS,) or not np.all(np.isfinite(row)):
+        raise SceneError([(key, f"membrane law '{spec['law']}' gives a kernel row of shape "
+                                f"{row.shape} (expected {N_PARAMS} finite values, zero-padded, "
+                                f"in the layout of kind {int(kind)}: "
+                                f"{KERNEL_KINDS[int(kind)]})")])
     return law

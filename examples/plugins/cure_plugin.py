@@ -28,10 +28,13 @@ class KamalCure(Submodel):
         "substeps": Float(20, "RK4 sub-steps per coupling step.", ge=1),
     }, "Cure kinetics (plug-in example).")
 
-    def setup(self, registry, mesh):
-        super().setup(registry, mesh)
+    def declare(self, registry, mesh):
+        super().declare(registry, mesh)
         registry.declare("degree_of_cure", "node", (), "1", self.section,
                          "Degree of cure α of the resin")
+
+    def setup(self, registry, mesh):
+        super().setup(registry, mesh)
         self.alpha = np.zeros(mesh.n_nodes)
         registry.publish("degree_of_cure", self.alpha, self.section)
 
