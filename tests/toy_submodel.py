@@ -1,13 +1,15 @@
-"""A test-only submodel that drives the core without forming or flow.
+"""Test-only submodels that drive the core without forming or flow.
 
-It compresses the mesh uniformly in z (``coordinates`` = X with z scaled by 1 - rate·t)
+``toy`` compresses the mesh uniformly in z (``coordinates`` = X with z scaled by 1 - rate·t)
 and publishes a nodal field linear in the current coordinates, ``toy_scalar = g·x + c·t``,
 and an element field, so that writers and probes can be checked against exact values.
+``late_motion`` is the [motion] submodel with an order after flow's.
 """
 
 import numpy as np
 
 from wcm_core import Submodel, register_submodel
+from wcm_core.motion import PrescribedMotion
 from wcm_core.schema import Float, Regions, Section, Vector
 
 
@@ -65,3 +67,12 @@ class ToySubmodel(Submodel):
 
     def summary(self):
         return {"final_t": self.t}
+
+
+@register_submodel
+class LateMotion(PrescribedMotion):
+    """The [motion] kinematics run after flow (order 30 > flow's 20): its declaration of
+    ``coordinates`` must reach flow's set-up all the same."""
+
+    section = "late_motion"
+    order = 30

@@ -6,7 +6,7 @@ True
 """
 
 from . import motion  # noqa: F401  (registers the [motion] submodel)
-from .driver import CouplingScheme, RunResult, Simulation, run
+from .driver import CouplingScheme, RunResult, Simulation, declare_core_fields, run
 from .errors import MeshError, PluginError, RegistryError, RunError, SceneError, WcmError
 from .mesh import Mesh, stack_mesh
 from .meshfile import read_mesh, write_vtu
@@ -27,7 +27,8 @@ __version__ = "0.1.0"
 __all__ = [
     "CouplingScheme", "FieldRegistry", "FieldSpec", "Mesh", "MeshError", "PluginError",
     "RegistryError", "RunError", "RunResult", "Scene", "SceneError", "Simulation", "Submodel",
-    "WcmError", "compaction_laws", "coupling_schemes", "friction_laws", "load_scene",
+    "WcmError", "compaction_laws", "coupling_schemes", "declare_core_fields", "friction_laws",
+    "load_scene",
     "membrane_laws", "permeability_laws", "read_mesh", "reference_markdown",
     "register_submodel", "run", "stack_mesh", "submodels", "write_vtu",
 ]
