@@ -8,7 +8,7 @@ import meshio
 import numpy as np
 import pytest
 
-from wcm_core import FieldRegistry, RunError, Simulation, run
+from wcm_core import FieldRegistry, RunError, SceneError, Simulation, load_scene, run
 from wcm_core.cli import main
 from wcm_core.mesh import Mesh, stack_mesh
 from wcm_core.output import read_csv
@@ -52,6 +52,7 @@ def exact(x, t):
     return x @ np.array([1.0, -2.0, 3.0]) + 0.5 * t
 
 
+@pytest.mark.slow
 def test_cli_run_writes_all_outputs(scene_file, tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["validate", str(scene_file)]) == 0
@@ -224,3 +225,61 @@ def test_a_limited_step_reaches_the_next_output_time_in_equal_steps():
     t0 = sim.t
     sim.step()
     assert sim.t - t0 == pytest.approx(0.1 / 3)   # divides evenly: kept
+
+
+def toy_scene(**toy):
+    return {"time": {"end": 1.0, "step": 0.25},
+            "toy": {"rate": 0.2, "gradient": [1.0, -2.0, 3.0], **toy},
+            "output": {"vtu": False, "plots": False}}
+
+
+def distorted_mesh():
+    rng = np.random.default_rng(1)
+    m0 = stack_mesh((4.0, 3.0), (4, 3), [1.0, 1.0], elements_through=1)
+    p = m0.points.copy()
+    inner = np.all((p > 1e-9) & (p < [4 - 1e-9, 3 - 1e-9, 2 - 1e-9]), axis=1)
+    p[inner] += rng.uniform(-0.2, 0.2, size=(inner.sum(), 3))
+    m = Mesh(p, m0.cells)
+    m.add_node_set("corner", [0])
+    return m
+
+
+def test_simulation_takes_a_mesh_built_in_python():
+    m = distorted_mesh()
+    sim = Simulation(toy_scene(regions=["corner"]), mesh=m)
+    assert sim.mesh is m
+    assert np.array_equal(sim.registry.read("reference_coordinates"), m.points)
+    res = sim.run()
+    assert np.allclose(res.fields["toy_scalar"], exact(res.fields["coordinates"], 1.0),
+                       rtol=0, atol=1e-12)
+    # the same stack as a [mesh] section or as mesh=: the same run
+    stack = {"size": [4.0, 3.0], "elements": [4, 3], "plies": {"count": 2, "thickness": 1.0}}
+    a = run({**toy_scene(), "mesh": stack})
+    b = Simulation(toy_scene(), mesh=stack_mesh((4.0, 3.0), (4, 3), [1.0, 1.0])).run()
+    assert np.array_equal(a.fields["coordinates"], b.fields["coordinates"])
+    assert np.array_equal(a.history["toy.thickness_ratio"], b.history["toy.thickness_ratio"])
+
+
+def test_a_given_mesh_and_a_mesh_section_are_refused():
+    m = distorted_mesh()
+    stack = {"size": [4.0, 3.0], "elements": [4, 3], "plies": {"count": 2, "thickness": 1.0}}
+    with pytest.raises(SceneError) as err:
+        Simulation({**toy_scene(), "mesh": stack}, mesh=m)
+    assert err.value.keys == ["mesh"] and "must not have a [mesh] section" in str(err.value)
+    with pytest.raises(SceneError, match="must not have a \\[mesh\\] section"):
+        Simulation(load_scene({**toy_scene(), "mesh": stack}), mesh=m)
+    with pytest.raises(SceneError, match="pass its mesh as Simulation"):
+        Simulation(load_scene(toy_scene(), external_mesh=True))
+    with pytest.raises(SceneError, match="expects a wcm_core.Mesh, got ndarray"):
+        Simulation(toy_scene(), mesh=m.points)
+    with pytest.raises(SceneError, match="scene key 'toy.regions\\[0\\]': region 'nowhere'"):
+        Simulation(toy_scene(regions=["nowhere"]), mesh=m)
+    with pytest.raises(SceneError, match="scene key 'mesh.size': required"):
+        Simulation(toy_scene())                      # no mesh anywhere
+
+
+def test_submodel_by_section_name():
+    sim = Simulation(toy_scene(), mesh=distorted_mesh())
+    assert sim.submodel("toy") is sim.submodels[0] and sim.submodel("toy").section == "toy"
+    with pytest.raises(KeyError, match="no active submodel 'flow' in this scene; active: toy"):
+        sim.submodel("flow")
