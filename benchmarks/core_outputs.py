@@ -30,11 +30,14 @@ class _Squash(Submodel):
     section = "bench_squash"
     schema = Section({})
 
-    def setup(self, registry, mesh):
-        super().setup(registry, mesh)
+    def declare(self, registry, mesh):
+        super().declare(registry, mesh)
         for name, loc, shape in (("coordinates", "node", (3,)), ("bench_p", "node", ()),
                                  ("bench_e", "element", ())):
             registry.declare(name, loc, shape, "1", self.section)
+
+    def setup(self, registry, mesh):
+        super().setup(registry, mesh)
         self.t = 0.0
         self._publish()
 

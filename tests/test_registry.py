@@ -77,3 +77,24 @@ def test_plugin_registry_errors():
         reg.register("a", Other)
     reg.register("a", Other, replace=True)
     assert reg.get("a") is Other
+
+
+def test_a_registry_contract_refuses_at_the_scene_key():
+    from wcm_core import SceneError
+    from wcm_core.schema import Float, Named, Section, validate
+
+    laws = Registry("test law")
+
+    @laws.register("half")
+    class Half:
+        parameters = Section({"value": Float(1.0, "a value")})
+
+    def contract(name, cls, params, path):
+        return [] if params["value"] < 2 else [(f"{path}.value", f"'{name}' needs value < 2")]
+
+    laws.set_contract(contract)
+    schema = Section({"law": Named(laws, "half", "a law")})
+    assert validate(schema, {"law": {"law": "half", "value": 1.5}})["law"]["value"] == 1.5
+    with pytest.raises(SceneError) as err:
+        validate(schema, {"law": {"law": "half", "value": 3.0}})
+    assert err.value.problems == [("law.value", "'half' needs value < 2")]

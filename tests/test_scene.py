@@ -152,3 +152,14 @@ def test_history_key():
 def test_float_ranges_documented():
     f = Float(doc="viscosity", units="MPa·s", gt=0)
     assert f.describe() == "number > 0"
+
+
+def test_a_scene_for_a_given_mesh_has_no_mesh_section():
+    base = {"time": {"end": 1.0, "step": 1.0}, "motion": {"closing_velocity": 0.1}}
+    assert load_scene(base, external_mesh=True)["mesh"] is None
+    with pytest.raises(SceneError, match="scene key 'mesh.size': required"):
+        load_scene(base)
+    with pytest.raises(SceneError) as err:
+        load_scene({**base, "mesh": {"generator": "file", "file": "x.msh"}},
+                   external_mesh=True)
+    assert err.value.keys == ["mesh"]
