@@ -4,15 +4,17 @@ A submodel is a small object the driver builds when its scene section is present
 (``[forming]``, ``[flow]``, or a research code's own section). Life cycle::
 
     model = cls(section_params, scene)      # validated parameters of its section
+    model.check_scene(mesh)                 # [(key, message)] the schema cannot check
     model.declare(registry, mesh)           # declare provided / require needed fields
     model.setup(registry, mesh)             # build, publish initial values
-
-The driver calls ``declare`` on every submodel before it calls ``setup`` on any, so a
-set-up can rely on knowing everything that will be published (e.g. the flow caches its
-assembly only if no submodel declares a moving geometry), whatever the order.
     model.advance(t, dt)                    # from t to t + dt (sub-cycles inside)
     state = model.snapshot(); model.restore(state)   # sub-iterations, restart
     model.diagnostics()                     # scalars for history.csv
+
+The driver calls ``declare`` on every submodel before it calls ``setup`` on any, so a
+set-up can rely on knowing everything that will be published (e.g. the flow caches its
+assembly only if no submodel declares a moving geometry), whatever the order. Values
+still follow the order: a set-up reads only what earlier set-ups published.
 
 Register a class with :func:`register_submodel` (or ``plugins.submodels.register``).
 """
