@@ -150,7 +150,6 @@ def friction_force(friction, press, pull):
 AREA = 100.0
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("friction,press,limit", [
     # pressure-independent Tresca: the same τ0 A = 1 N at 10 N and at 30 N of press force
     ({"law": "tresca", "shear_strength": 0.01}, 10.0, 0.01 * AREA),

@@ -11,8 +11,8 @@ A law does not evaluate stress itself: the numba element kernel does, for one of
 *kernel kinds* in :data:`KERNEL_KINDS`. A law (built in or a plugin registered in
 :data:`wcm_core.plugins.membrane_laws`) maps its own parameters onto one kind's
 parameter row with ``kernel_row() -> (kind, row)`` and gives its 6×6 stiffness at
-E = 0 with ``small_strain_stiffness()`` (used for the stable step and the contact
-penalty). A law whose kind the kernel does not know is refused with a SceneError; a
+E = 0 with ``small_strain_stiffness()`` (its normal moduli scale the hourglass
+stiffness). A law whose kind the kernel does not know is refused with a SceneError; a
 new stress function needs a new kind in :func:`wcm_forming.element.membrane_stress`.
 
 Laws:
@@ -161,8 +161,7 @@ class UDNCF(MembraneLaw):
     tensile tests of the actual fabric): fiber tension 2·10⁴ MPa (about 10 % of a
     carbon fiber modulus times φ, for a dry bundle that straightens first), fiber
     compression 10 MPa, perpendicular 1 MPa (soft: only the stitching holds the rovings
-    together across the fibers), in-plane shear 0.2 MPa,
-    out-of-plane shear 0.05 MPa.
+    together across the fibers), in-plane shear 0.2 MPa, out-of-plane shear 0.05 MPa.
     """
 
     kind = KIND_UDNCF
