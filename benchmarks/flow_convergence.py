@@ -74,7 +74,7 @@ def radial(rings):
 
 
 def squeeze(cells):
-    from wcm_flow.fill import face_weights
+    from wcm_flow.inlets import face_weights
 
     kr = 0.008 * np.exp(-14.28 * 0.42)
     sc = {"time": {"end": 2.0, "step": 0.5},

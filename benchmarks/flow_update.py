@@ -71,6 +71,7 @@ class Stand:
                 "solver": {"kind": "amg", "rtol": 1e-8, "strength": strength,
                            "prolongator_degree": degree}}
         self.model = FlowSubmodel(validate(FlowSubmodel.schema, flow), None)
+        self.model.declare(reg, mesh)
         self.model.setup(reg, mesh)
         self.t = 0.0
         solve = self.model.solver.solve

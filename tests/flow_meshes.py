@@ -40,10 +40,12 @@ def polar_plate(r0, r_out, n_rings, n_theta, thickness=1.0, quarter=False, scale
     return mesh
 
 
-def flow_model(mesh, flow, phi0=0.5, gravity=None):
+def flow_model(mesh, flow, phi0=0.5, gravity=None, moving=False):
     """A flow submodel on ``mesh`` with the core fields published, outside the driver.
 
-    For meshes the scene generator cannot make; ``flow`` is the ``[flow]`` table.
+    For meshes the scene generator cannot make; ``flow`` is the ``[flow]`` table. With
+    ``moving`` the registry declares ``coordinates`` (owner ``"test"``, not yet
+    published) as a moving-mesh provider would: the test publishes them.
     """
     from wcm_core.registry import FieldRegistry
     from wcm_core.schema import validate
@@ -66,5 +68,8 @@ def flow_model(mesh, flow, phi0=0.5, gravity=None):
         from wcm_core.errors import SceneError
 
         raise SceneError(problems)
+    if moving:
+        reg.declare("coordinates", "node", (3,), "mm", "test")
+    model.declare(reg, mesh)
     model.setup(reg, mesh)
     return model, reg

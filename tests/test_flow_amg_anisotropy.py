@@ -14,8 +14,8 @@ import pytest
 from wcm_core import stack_mesh
 from wcm_flow import krylov
 from wcm_flow.assembly import DarcyPattern
+from wcm_flow.schema import SCHEMA
 from wcm_flow.solver import apply_dirichlet, make_solver
-from wcm_flow.submodel import SCHEMA
 
 MU = 1e-7
 

@@ -40,8 +40,8 @@ def plate(angle, size=60.0, n=60):
 def ellipse(model, mesh):
     """Semi-axes and major-axis angle of the resin (hole included: its nodes are full)."""
     x = mesh.points[:, :2]
-    M = np.einsum("a,ai,aj->ij", model.resin, x, x) / N_POR
-    ab = model.resin.sum() / N_POR / np.pi
+    M = np.einsum("a,ai,aj->ij", model.resin.volume, x, x) / N_POR
+    ab = model.resin.volume.sum() / N_POR / np.pi
     lam, vec = np.linalg.eigh(M)
     a, b = np.sqrt(4 * lam[1] / (np.pi * ab)), np.sqrt(4 * lam[0] / (np.pi * ab))
     return a, b, np.degrees(np.arctan2(vec[1, 1], vec[0, 1])) % 180.0
@@ -66,10 +66,10 @@ def test_elliptic_front_on_square_elements(angle):
         # 0°: the FE flux would drain empty control volumes next to the hole (the run
         # stopped with an error before the limiter); 30°: it never does on this mesh
         assert (model.stats["dropped"] > 0.0) == (angle == 0.0)
-        assert abs(model.balance_error()) < 1e-10
-        f = model.resin / model.pore_old
+        assert abs(model.resin.balance_error()) < 1e-10
+        f = model.resin.volume / model.resin.pore
         # filled control volumes stay full (a deficit the front could not give back: 3e-5)
-        assert f[model.filled].min() > 1.0 - 1e-4
+        assert f[model.resin.filled].min() > 1.0 - 1e-4
         assert f.min() >= -1e-12
         a, b, ang = ellipse(model, mesh)
         # measured (0° / 30°): axis ratio -0.4 % / +1.7 % at x_f = 20, -0.3 % / +1.1 % at 25

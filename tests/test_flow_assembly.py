@@ -7,8 +7,8 @@ import wcm_core
 from wcm_core import stack_mesh
 from wcm_flow.assembly import DarcyPattern, assemble_skfem
 from wcm_flow.permeability import make_law, permeability_tensors
+from wcm_flow.schema import SCHEMA
 from wcm_flow.solver import apply_dirichlet, make_solver
-from wcm_flow.submodel import SCHEMA
 
 
 def distorted_mesh(seed=0):

@@ -78,4 +78,4 @@ def test_snapshot_restore_repeats_the_step():
     sim.step()
     np.testing.assert_array_equal(sim.registry.read("pressure"), p1)
     np.testing.assert_array_equal(sim.registry.read("fill_factor"), f1)
-    assert abs(flow.balance_error()) < 1e-12
+    assert abs(flow.resin.balance_error()) < 1e-12

@@ -117,11 +117,9 @@ def test_gebart_beyond_packing_limit_is_an_error():
 def test_inverted_geometry_is_an_error():
     mesh = stack_mesh((10.0, 2.0), (5, 1), [1.0])
     model, reg = flow_model(mesh, {"viscosity": 1e-7, "vents": ["right"],
-                                   "initial_fill": ["all"]})
+                                   "initial_fill": ["all"]}, moving=True)
     x = mesh.points.copy()
     x[mesh.region_nodes("top"), 2] = -1.0
-    model._rigid = False          # as if a moving-mesh provider published it
-    reg.declare("coordinates", "node", (3,), "mm", "test")
     reg.publish("coordinates", x, "test")
     with pytest.raises(RunError, match="inverted"):
         model.advance(0.0, 1.0)
@@ -160,11 +158,10 @@ def test_resin_drawn_out_by_negative_pressure_is_an_error():
     mesh.add_node_set("wet", np.flatnonzero(mesh.points[:, 0] <= 4.0 + 1e-9))
     model, reg = flow_model(mesh, {"viscosity": 1e-7, "vents": ["right"],
                                    "permeability": {"law": "constant", "K1": 1e-5},
-                                   "initial_fill": ["wet"], "solver": {"kind": "direct"}})
+                                   "initial_fill": ["wet"], "solver": {"kind": "direct"}},
+                            moving=True)
     x = mesh.points.copy()
     x[:, 2] *= 1.2                 # the mold opens: pore volumes grow by 20 %
-    model._rigid = False          # as if a moving-mesh provider published it
-    reg.declare("coordinates", "node", (3,), "mm", "test")
     reg.publish("coordinates", x, "test")
     with pytest.raises(RunError, match="negative") as exc:
         model.advance(0.0, 1.0)

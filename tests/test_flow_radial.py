@@ -58,10 +58,10 @@ def test_isotropic_front_radius_within_2_percent():
     law = {"law": "constant", "K1": INP["K"]}
     errs = []
     for t, model in run(mesh, law, sorted(times)):
-        area = model.resin.sum() / (N_POR * H) * 4.0          # quarter plate
+        area = model.resin.volume.sum() / (N_POR * H) * 4.0          # quarter plate
         r_num = np.sqrt(area / np.pi + R0**2)
         errs.append(r_num / rows[t] - 1.0)
-        assert model.balance_error() < 1e-10
+        assert model.resin.balance_error() < 1e-10
     assert len(errs) == 7
     assert np.max(np.abs(errs)) < 0.02, errs            # measured ≤ 1.1e-3
 
@@ -72,8 +72,8 @@ def ellipse_axes(model, mesh, hole_moment):
     For a full ellipse ∫ x xᵀ dA has eigenvalues π a³b/4 and π ab³/4 and area π ab.
     """
     x = mesh.points[:, :2]
-    M = np.einsum("a,ai,aj->ij", model.resin, x, x) / (N_POR * H) + hole_moment
-    area = model.resin.sum() / (N_POR * H) + np.pi * R0**2
+    M = np.einsum("a,ai,aj->ij", model.resin.volume, x, x) / (N_POR * H) + hole_moment
+    area = model.resin.volume.sum() / (N_POR * H) + np.pi * R0**2
     lam, vec = np.linalg.eigh(M)
     ab = area / np.pi
     a, b = np.sqrt(4 * lam[1] / (np.pi * ab)), np.sqrt(4 * lam[0] / (np.pi * ab))

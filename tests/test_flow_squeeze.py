@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import wcm_core
-from wcm_flow.fill import face_weights
+from wcm_flow.inlets import face_weights
 
 REF = json.load(open(os.path.join(os.path.dirname(__file__), "refs", "squeeze.json")))
 INP = REF["inputs"]

@@ -1,4 +1,4 @@
-"""Fill factor on nodal control volumes (FE/CV) and flow-front output.
+"""The fill-factor algorithms of the FE/CV method and the flow-front output.
 
 Each node a owns a control volume with pore volume P_a = ∫ N_a (1 - φ) dv and holds a
 resin volume R_a; its fill factor is f_a = R_a / P_a. Over a sub-step of length h with
@@ -10,7 +10,9 @@ and R_a += Q_a h exactly (so the resin balance holds to round-off, whatever the 
 solver's tolerance: a residual only shows as f slightly off 1). Where positive
 off-diagonal couplings of A would drain an open control volume, the edge fluxes are
 limited conservatively first (:func:`limit_front_outflow`). The sub-step ends when the
-next control volume fills (or empties): :func:`fill_step_limit`.
+next control volume fills (or empties): :func:`fill_step_limit`. The resin volumes
+themselves and the balance are kept by :class:`wcm_flow.resin.ResinVolumes`;
+:class:`FrontProbe` reports where the fill factor drops below one half along a line.
 """
 
 from __future__ import annotations
@@ -145,21 +147,6 @@ def limit_front_outflow(inflow, p, couplings, open_, A):
     red = red * np.minimum(cap, 1.0)[k]
     inflow = inflow - np.bincount(k, red, n) + np.bincount(jj, red, n)
     return inflow, float(-f.sum())
-
-def face_weights(points, quads):
-    """Nodal weights ∫ N_a ds over boundary quads (2×2 Gauss), as (node ids, weights)."""
-    g = np.array([-1.0, 1.0]) / np.sqrt(3.0)
-    xi = np.array([[a, b] for a in g for b in g])              # (4, 2)
-    n = 0.25 * np.array([(1 - xi[:, 0]) * (1 - xi[:, 1]), (1 + xi[:, 0]) * (1 - xi[:, 1]),
-                         (1 + xi[:, 0]) * (1 + xi[:, 1]), (1 - xi[:, 0]) * (1 + xi[:, 1])]).T
-    d0 = 0.25 * np.array([-(1 - xi[:, 1]), (1 - xi[:, 1]), (1 + xi[:, 1]), -(1 + xi[:, 1])]).T
-    d1 = 0.25 * np.array([-(1 - xi[:, 0]), -(1 + xi[:, 0]), (1 + xi[:, 0]), (1 - xi[:, 0])]).T
-    xq = points[quads]                                         # (k, 4, 3)
-    t0 = np.einsum("qa,kai->kqi", d0, xq)
-    t1 = np.einsum("qa,kai->kqi", d1, xq)
-    da = np.linalg.norm(np.cross(t0, t1), axis=-1)             # (k, 4) area Jacobian
-    w = np.einsum("kq,qa->ka", da, n)
-    return quads.ravel(), w.ravel()
 
 
 class FrontProbe:
