@@ -2,7 +2,10 @@
 
 Both take the symmetric positive definite system with Dirichlet rows replaced by
 scaled identity rows (:func:`apply_dirichlet`), so that the matrix shape and pattern
-never change and an AMG hierarchy can be reused across steps (DESIGN §3.2).
+never change and an AMG hierarchy can be reused across steps (its fine level swapped
+for the new matrix). The hierarchy comes from :func:`wcm_core.linalg.smoothed_aggregation`
+(fixed seed, sparse-LU coarse solve) with the flow's strength, smoother and constant
+near-null space.
 
 Examples
 --------
@@ -23,7 +26,7 @@ import scipy.sparse.linalg as spla
 from pyamg.relaxation.smoothing import change_smoothers
 
 from wcm_core.errors import RunError
-from wcm_core.reproducible import fixed_seed
+from wcm_core.linalg import smoothed_aggregation
 from wcm_core.schema import Choice, Float, Int, Section
 
 from . import krylov
@@ -39,7 +42,7 @@ POST = ("gauss_seidel", {"sweep": "symmetric"})
 #: on the benchmark meshes up to 300k nodes; on K3/K1 = 1e3, aspect 10 it does not converge)
 AUTO_PROBE = 30
 
-#: prolongator_degree = 0: degree 2 above this many unknowns (source law, 90°, first solve
+#: prolongator_degree = 0: degree 2 above this many unknowns (exponential law, 90°, first solve
 #: from zero: 33 → 22 CG iterations on 300k nodes; on 38k nodes 25 → 22 but ~+20 % per
 #: update, so degree 1 there)
 AUTO_DEGREE2 = 100_000
@@ -112,12 +115,6 @@ class DirectSolver:
                            "system: is there a vent or a pressure inlet?)", {"solver": "direct"})
         return x
 
-    def snapshot(self):
-        return None
-
-    def restore(self, state):
-        pass
-
 
 class AMGSolver:
     """CG preconditioned by a reusable pyamg smoothed-aggregation hierarchy.
@@ -140,8 +137,6 @@ class AMGSolver:
                       "rebuilt": False, "strength": self.strength, "discarded_iterations": 0}
 
     def _build(self, A):
-        import pyamg
-
         p = self.params
         # evolution with the D_A projection copes with thin elements whose strong
         # through-thickness coupling the symmetric measure misreads (Q1 anisotropy puts
@@ -152,10 +147,9 @@ class AMGSolver:
         smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": degree})
         t0 = time.perf_counter()
         # pyamg may compact its input in place (evolution strength): give it a copy
-        with fixed_seed():   # pyamg's spectral-radius estimate starts from a random vector
-            self.ml = pyamg.smoothed_aggregation_solver(
-                A.copy(), B=np.ones((A.shape[0], 1)), strength=strength, max_coarse=500,
-                coarse_solver="splu", presmoother=PRE, postsmoother=POST, smooth=smooth)
+        self.ml = smoothed_aggregation(A.copy(), B=np.ones((A.shape[0], 1)),
+                                       strength=strength, presmoother=PRE, postsmoother=POST,
+                                       smooth=smooth)
         self.stats["setup_time"] += time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.base_iterations = None
@@ -232,12 +226,6 @@ class AMGSolver:
         elif n_it > self.params["rebuild_factor"] * self.base_iterations:
             self.ml = None  # rebuild before the next solve
         return x
-
-    def snapshot(self):
-        return None  # the hierarchy is a preconditioner: any one gives the same answer
-
-    def restore(self, state):
-        pass
 
 
 def make_solver(params):
