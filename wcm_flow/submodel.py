@@ -139,6 +139,11 @@ class FlowSubmodel(Submodel):
 
     def _assemble(self):
         """Assemble on the current geometry (cached for a rigid preform)."""
+        if self.rigid and any(self.registry.has(f) for f in GEOMETRY_FIELDS):
+            # a submodel declared a geometry in its set-up, after ours, instead of in
+            # declare(): the preform moves after all
+            self.rigid = self.pressure_solve.rigid = False
+            self._cache = None
         if self.rigid and self._cache is not None:
             return self._cache
         t0 = time.perf_counter()
