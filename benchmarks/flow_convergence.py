@@ -1,6 +1,6 @@
 """Work–precision study of the flow submodel: error vs run time and observed order.
 
-Cases (references in ../shared/refs):
+Cases (closed-form references, as in tests/refs):
 
 - 1D filling at constant inlet pressure: max relative front error |x_f/√(80 t) - 1| over
   t ∈ [20, 125] s (sampled every 0.25 s), x_f = resin volume / (n A);

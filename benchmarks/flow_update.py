@@ -1,7 +1,7 @@
-"""Benchmark of one flow pressure update on a moving geometry (issue 3, DESIGN §8).
+"""Benchmark of one flow pressure update on a moving geometry.
 
 One update = assembly of the Darcy operator on the moved geometry + AMG-CG to rtol 1e-8.
-Stack 100 × 10 × 2 mm, 200 × 20 × 8 hexes (37,989 nodes), source permeability law at
+Stack 100 × 10 × 2 mm, 200 × 20 × 8 hexes (37,989 nodes), exponential permeability law at
 φ0 = 0.45, fibers at 90°, saturated, vent on the right edge; the geometry closes by 0.2 %
 of the thickness per update with a non-uniform bulge and a through-thickness shear, so
 every update has new element shapes, new φ = φ0 V0/V and a compaction source.
@@ -208,7 +208,7 @@ def main_benchmark(n_updates, n_baseline, repeats):
 
 
 def scaling(sizes, n_updates=6, degree=1):
-    print(f"\n# scaling: fresh hierarchy on the first update, reused after; source law, 90°; "
+    print(f"\n# scaling: fresh hierarchy on the first update, reused after; exponential law, 90°; "
           f"prolongator_degree = {degree}")
     print(f"{'size':>5} {'nodes':>8} {'s/update':>9} {'us/node':>8} {'it first':>8} "
           f"{'it mean':>7} {'assembly':>8} {'amg setup':>9} {'solve':>7} {'build(s)':>8}")
@@ -233,7 +233,7 @@ def anisotropy(sizes):
           "(fresh hierarchy; auto: +N = discarded symmetric probe; floor = relative residual "
           "of the direct solution)")
     cases = {
-        "source law, 90°, aspect 2": (None, 1),
+        "exponential law, 90°, aspect 2": (None, 1),
         "K1/K3=1e3 (K3 through), aspect 10": ({"law": "constant", "K1": 1e-3, "K2": 1e-4,
                                                "K3": 1e-6}, 10),
         "K3/K1=1e3 (strong through thin), aspect 10": ({"law": "constant", "K1": 1e-6,

@@ -1,4 +1,4 @@
-"""AMG-CG on strong through-thickness permeability in thin elements (issue 3 benchmark).
+"""AMG-CG on strong through-thickness permeability in thin elements (the benchmark's hard case).
 
 K3/K1 = 1e3 on elements of aspect ratio 10 (in-plane 1 mm, 0.1 mm thick): the effective
 anisotropy of the matrix is ~1e5. The symmetric strength of connection does not converge

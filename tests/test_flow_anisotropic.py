@@ -1,4 +1,5 @@
-"""Anisotropic filling on square elements (K1/K2 = 3.5, the source law's ratio).
+"""Anisotropic filling on square elements (K1/K2 = 3.5, the ratio of the default
+exponential law).
 
 The trilinear Darcy matrix couples positively across the fibers there; the fill update
 drops the edge fluxes that would take resin out of an open control volume along those

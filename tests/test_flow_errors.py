@@ -141,7 +141,7 @@ def test_anisotropy_on_square_elements_runs():
         assert abs(flow["resin_balance"]["relative_error"]) < 1e-10
         assert 0.0 < res.history["flow.filled_fraction"][-1] < 1.0
         assert np.all(res.fields["fill_factor"] >= 0.0)
-    # the source's exponential law (K1/K2 ≈ 3.5) on square elements: stopped before, too
+    # the default exponential law (K1/K2 ≈ 3.5) on square elements: stopped before, too
     sc["mesh"]["elements"] = [20, 20]
     sc["flow"]["permeability"] = {"law": "exponential"}
     sc["time"] = {"end": 2.0, "step": 1.0}

@@ -1,8 +1,8 @@
 """1D Darcy flow: steady flux, filling at constant pressure and at constant flow rate.
 
-References: tests/refs/fill1d.json (../shared/refs/fill1d.py). K = 2e-5 mm², n = 0.5,
-μ = 1e-7 MPa·s, L = 100 mm, p_in = 0.1 MPa (x_f = √(80 t) mm, fill time 125 s) or
-q = 0.4 mm/s (x_f = q t/n, p_in = μ q x_f/K).
+References: tests/refs/fill1d.json (closed forms, checked there against an ODE
+quadrature). K = 2e-5 mm², n = 0.5, μ = 1e-7 MPa·s, L = 100 mm, p_in = 0.1 MPa
+(x_f = √(80 t) mm, fill time 125 s) or q = 0.4 mm/s (x_f = q t/n, p_in = μ q x_f/K).
 """
 
 import json

@@ -1,6 +1,7 @@
 """Darcy operator on the current geometry: compiled kernel and scikit-fem reference.
 
-Weak form of the mass balance (DESIGN §2.3) for trilinear hexahedra, 2×2×2 Gauss points::
+Weak form of the resin mass balance div v_s + div q = 0, q = -(K/μ)(∇p - ρ_f g), for
+trilinear hexahedra, 2×2×2 Gauss points::
 
     A_ab = ∫ ∇N_a · (K/μ) ∇N_b dv            (Darcy operator, SPD up to constants)
     g_a  = ∫ ∇N_a · (K/μ) ρ_f g dv           (gravity)

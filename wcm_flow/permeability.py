@@ -3,7 +3,7 @@
 A law gives the principal permeabilities (K1 along the fibers a, K2 in-plane
 perpendicular b, K3 along the stacking normal n) as functions of the fiber volume
 content φ; :func:`permeability_tensors` turns them into the tensors
-K = K1 a⊗a + K2 b⊗b + K3 n⊗n of each element's current material frame (DESIGN §2.3).
+K = K1 a⊗a + K2 b⊗b + K3 n⊗n of each element's current material frame (a, b, n its rows).
 Laws register by name in :data:`wcm_core.plugins.permeability_laws`; a scene picks one
 with ``permeability = {law = "name", ...}``. All permeabilities are in mm².
 
@@ -61,7 +61,9 @@ class ConstantLaw(PermeabilityLaw):
 
 @permeability_laws.register("exponential")
 class ExponentialLaw(PermeabilityLaw):
-    """K_i = A_i exp(-B_i φ); defaults: the source's UD-NCF fit (Eq. 2, mm²)."""
+    """K_i = A_i exp(-B_i φ); defaults: the UD-NCF fit (Eq. 2, mm²) of "Towards numerical
+    prediction of flow-induced fiber displacements during wet compression molding (WCM)"
+    (KIT)."""
 
     parameters = Section({
         "A1": Float(0.0278, "Prefactor of K1 (fiber direction).", **_K),

@@ -55,8 +55,8 @@ SCHEMA = Section({
                        gt=0),
     "resin_density": Float(1.1e-9, "Resin density ρ_f (gravity term only).", "t/mm³", gt=0),
     "permeability": Named(permeability_laws, "exponential", "Permeability law K(φ) in the "
-                          "material frame: \"constant\", \"exponential\" (source UD-NCF "
-                          "law, default), \"kozeny-carman\", \"gebart\"."),
+                          "material frame: \"constant\", \"exponential\" (UD-NCF fit, "
+                          "default), \"kozeny-carman\", \"gebart\"."),
     "vents": Regions([], "Regions at p = 0 where resin leaves the part (outlets, vents)."),
     "inlets": SectionList(INLET, "Inlets with prescribed pressure or flow rate."),
     "initial_fill": Regions([], "Regions filled with resin at t = 0 (\"all\": saturated)."),
