@@ -1,9 +1,30 @@
-"""Meshes for the flow tests that the stack generator cannot make (a plate with a hole)."""
+"""Helpers of the flow tests: meshes the stack generator cannot make (a plate with a
+hole), a flow submodel outside the driver, and the radial-injection reference."""
+
+import json
+import os
 
 import numpy as np
+from scipy.special import lambertw
 
 from wcm_core import Mesh
 from wcm_core.mesh import frames_from_angles
+
+# radial injection from a hole into a rigid plate: closed forms and tables
+with open(os.path.join(os.path.dirname(__file__), "refs", "radial.json")) as _fh:
+    RADIAL = json.load(_fh)
+
+N_POR, MU, P_IN, R0 = (RADIAL["inputs"][k] for k in ("n", "mu", "p_in", "r0"))
+
+
+def front_radius(t, K, r0=R0):
+    """Radial front r_f(t) for permeability K from a hole of radius ``r0`` at pressure P_IN.
+
+    The closed form t* = (2R² ln R - R² + 1)/4, R = r_f/r0, t = t* n μ r0²/(K p_in),
+    inverted with Lambert W.
+    """
+    z = 4.0 * t * K * P_IN / (N_POR * MU * r0**2) - 1.0
+    return r0 * np.sqrt(z / np.real(lambertw(z / np.e)))
 
 
 def polar_plate(r0, r_out, n_rings, n_theta, thickness=1.0, quarter=False, scale=(1.0, 1.0),

@@ -56,7 +56,8 @@ def test_strong_k3_on_thin_elements():
         assert amg.stats["discarded_iterations"] == (30 if strength == "auto" else 0)
         first = amg.stats["iterations"]
         assert amg.stats["residual"] <= max(1e-8, 1.5 * floor)
-        np.testing.assert_allclose(x, x_dir, rtol=0, atol=1e-6 * abs(x_dir).max())
+        # measured 3.2e-9 (evolution), 3.0e-9 (auto) of max |p|
+        np.testing.assert_allclose(x, x_dir, rtol=0, atol=1.5e-8 * abs(x_dir).max())
         # reuse on the next (slightly different) matrix, warm start: no symmetric probe again
         x2 = amg.solve(A * 1.01, b, x0=x)
         assert amg.stats["strength"] == "evolution" and amg.stats["iterations"] <= 30
@@ -65,7 +66,8 @@ def test_strong_k3_on_thin_elements():
         # only finished the probe's iterate (a few iterations: every later solve would rebuild)
         ref = amg.stats["iterations"] if strength == "auto" else first
         assert amg.base_iterations == max(ref, 1)
-        np.testing.assert_allclose(x2, x_dir / 1.01, rtol=0, atol=1e-6 * abs(x_dir).max())
+        # measured 5.2e-9 / 5.5e-9
+        np.testing.assert_allclose(x2, x_dir / 1.01, rtol=0, atol=1.5e-8 * abs(x_dir).max())
 
 
 @pytest.mark.parametrize("k, strength", [((1e-3, 1e-4, 1e-6), "symmetric"),
@@ -80,4 +82,5 @@ def test_auto_strength_on_aspect_ten(k, strength):
     assert 0 < amg.stats["iterations"] <= 30 and amg.stats["residual"] <= 1e-8
     x_dir = make_solver(SCHEMA.fields["solver"].check({"kind": "direct"}, "solver",
                                                       None)).solve(A, b)
-    np.testing.assert_allclose(x, x_dir, rtol=0, atol=1e-7 * abs(x_dir).max())
+    # measured 6.4e-11 (symmetric), 1.4e-12 (evolution) of max |p|
+    np.testing.assert_allclose(x, x_dir, rtol=0, atol=2e-10 * abs(x_dir).max())

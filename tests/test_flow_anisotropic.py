@@ -13,9 +13,8 @@ x_f = ρ_f √(K1/Ke), y_f = ρ_f √(K2/Ke), ρ_f the isotropic front radius fo
 
 import numpy as np
 import pytest
-from flow_meshes import flow_model
+from flow_meshes import MU, N_POR, P_IN, flow_model, front_radius
 from scipy.optimize import brentq
-from test_flow_radial import MU, N_POR, P_IN, front_radius
 
 from wcm_core import stack_mesh
 
@@ -52,6 +51,12 @@ def time_to_reach(x_f):
     return brentq(lambda t: front_radius(t, KE, R0) * SX - x_f, 1e-6, 1e5)
 
 
+#: axis-ratio tolerance per fiber angle: measured -0.42 % / -0.27 % at 0° (limiter active),
+#: +1.67 % / +1.11 % at 30° (limiter idle) at x_f = 20 / 25 mm
+RATIO_TOL = {0.0: 0.013, 30.0: 0.03}
+
+
+@pytest.mark.slow
 @pytest.mark.parametrize("angle", [0.0, 30.0])
 def test_elliptic_front_on_square_elements(angle):
     mesh = plate(angle)
@@ -67,19 +72,21 @@ def test_elliptic_front_on_square_elements(angle):
         # 0°: the FE flux would drain empty control volumes next to the hole (the run
         # stopped with an error before the limiter); 30°: it never does on this mesh
         assert (model.stats["dropped"] > 0.0) == (angle == 0.0)
-        assert abs(model.resin.balance_error()) < 1e-10
+        assert abs(model.resin.balance_error()) < 1e-10     # measured ≤ 3.6e-15
         f = model.resin.volume / model.resin.pore
-        # filled control volumes stay full (a deficit the front could not give back: 3e-5)
-        assert f[model.resin.filled].min() > 1.0 - 1e-4
+        # filled control volumes stay full (a deficit the front could not give back:
+        # measured 2.6e-5 at 0°, 3e-14 at 30°)
+        assert f[model.resin.filled].min() > 1.0 - 8e-5
         assert f.min() >= -1e-12
         a, b, ang = ellipse(model, mesh)
-        # measured (0° / 30°): axis ratio -0.4 % / +1.7 % at x_f = 20, -0.3 % / +1.1 % at 25
-        assert a / b == pytest.approx(np.sqrt(RATIO), rel=0.03)
-        assert abs((ang - angle + 90.0) % 180.0 - 90.0) < 0.5
-        # sizes -2 … -3.8 %: the staircase hole (nodes inside the ellipse) is smaller than
-        # the exact one; the isotropic run on the same mesh and hole gives -2.3 % at 25 mm
-        assert a == pytest.approx(x_f, rel=0.045)
-        assert b == pytest.approx(x_f * SY / SX, rel=0.045)
+        assert a / b == pytest.approx(np.sqrt(RATIO), rel=RATIO_TOL[angle])
+        # orientation: measured 0 at 0°, 0.14° / 0.10° at 30°
+        assert abs((ang - angle + 90.0) % 180.0 - 90.0) < 0.4
+        # sizes -2.0 … -3.8 % (measured): short, because the staircase hole (nodes inside
+        # the ellipse) is smaller than the exact one; the isotropic run on the same mesh
+        # and hole gives -2.3 % at 25 mm
+        assert -0.045 < a / x_f - 1.0 < 0.0
+        assert -0.045 < b / (x_f * SY / SX) - 1.0 < 0.0
 
 
 def test_limiter_conserves_and_only_acts_where_needed():

@@ -75,11 +75,13 @@ def test_amg_cg_matches_direct(strength):
     amg = make_solver(params)
     x_amg = amg.solve(A, rhs)
     x_dir = make_solver(sp.check({"kind": "direct"}, "solver", None)).solve(A, rhs)
-    np.testing.assert_allclose(x_amg, x_dir, rtol=0, atol=1e-8 * abs(x_dir).max())
+    # measured 2.8e-10 (symmetric), 9.4e-11 (evolution) of max |p|
+    np.testing.assert_allclose(x_amg, x_dir, rtol=0, atol=1e-9 * abs(x_dir).max())
     assert 0 < amg.stats["iterations"] <= 30
     # reuse: a slightly different matrix is solved with the same hierarchy
     x2 = amg.solve(pat.matrix(data * 1.01), rhs, x0=x_amg)
-    np.testing.assert_allclose(x2, x_dir / 1.01, rtol=0, atol=1e-8 * abs(x_dir).max())
+    # measured 4.3e-10 / 2.3e-11
+    np.testing.assert_allclose(x2, x_dir / 1.01, rtol=0, atol=1.5e-9 * abs(x_dir).max())
     assert amg.stats["rebuilds"] == 1 and not amg.stats["rebuilt"]
     # the shared CSR pattern survives pyamg (evolution strength compacts its input in place)
     np.testing.assert_array_equal(pat.indices, indices)

@@ -18,6 +18,7 @@ def test_example_scenes_validate(name):
     assert scene["flow"]["viscosity"] == 1e-7
 
 
+@pytest.mark.slow
 def test_filling_1d_example_matches_reference(tmp_path):
     res = wcm_core.run(os.path.join(EXAMPLES, "filling_1d.toml"), out_dir=str(tmp_path))
     h = res.history
@@ -27,10 +28,10 @@ def test_filling_1d_example_matches_reference(tmp_path):
     sel = [(x, tab[round(t, 6)]) for t, x in zip(h["t"], xf) if round(t, 6) in tab and t > 0]
     assert len(sel) == 25
     err = max(abs(a / b - 1) for a, b in sel)
-    assert err < 0.01
-    np.testing.assert_allclose(
+    assert err < 1.6e-4                                  # measured 5.3e-5
+    np.testing.assert_allclose(                          # measured 2.8e-3
         [x for t, x in zip(h["t"], h["flow.front.centerline"]) if round(t, 6) in tab and t > 0],
-        [b for _, b in sel], rtol=0.01)
+        [b for _, b in sel], rtol=0.008)
     summary = json.load(open(tmp_path / "summary.json"))
     assert abs(summary["submodels"]["flow"]["resin_balance"]["relative_error"]) < 1e-10
     assert (tmp_path / "history.csv").exists() and (tmp_path / "result.pvd").exists()

@@ -68,13 +68,14 @@ def front_errors(res, t_min=5.0):
     return np.array(e), h
 
 
-def test_fill_1d_constant_pressure_front_within_1_percent():
+def test_fill_1d_constant_pressure_front():
     err, h = front_errors(fill_run(100))
     assert len(err) == 25
-    assert err.max() < 0.01, err.max()
-    # the flow-front probe (fill factor = 1/2) agrees too
+    assert err.max() < 1.6e-4, err.max()                   # measured 5.3e-5
+    # the flow-front probe (fill factor = 1/2) agrees to the interpolation of f between
+    # nodes (measured 2.8e-3)
     tab = np.array([r["x_f_mm"] for r in REF["constant_pressure"]["table"]])[1:]
-    np.testing.assert_allclose(h["flow.front.x"][1:], tab, rtol=0.01)
+    np.testing.assert_allclose(h["flow.front.x"][1:], tab, rtol=0.008)
     # nodal FE/CV fills the strip at exactly the analytic fill time 125 s
     assert h["flow.resin_volume"][-1] == pytest.approx(N_POR * AREA * L, rel=1e-12)
     assert abs(h["flow.balance_error"]).max() < 1e-10
@@ -84,11 +85,13 @@ def test_fill_1d_pressure_profile():
     res = fill_run(100, end=60.0)
     x = res.mesh.points[:, 0]
     xf = res.history["flow.resin_volume"][-1] / (N_POR * AREA)
-    assert xf == pytest.approx(np.sqrt(80 * 60.0), rel=0.01)
+    assert xf == pytest.approx(np.sqrt(80 * 60.0), rel=2.5e-5)     # measured 8.3e-6
     exact = np.where(x < xf, P_IN * (1 - x / xf), 0.0)
+    # measured 4.1e-3 P_IN: p = 0 on the front node, which is up to dx behind x_f
     np.testing.assert_allclose(res.fields["pressure"], exact, atol=0.01 * P_IN)
 
 
+@pytest.mark.slow
 def test_fill_1d_observed_convergence_order():
     """Max front error over t in [20, 125] s (sampled every 0.25 s) under refinement.
 
@@ -103,7 +106,7 @@ def test_fill_1d_observed_convergence_order():
         errs.append(np.max(np.abs(xf / np.sqrt(2 * K * P_IN * h["t"][m] / (MU * N_POR)) - 1)))
     orders = np.log2(np.array(errs[:-1]) / np.array(errs[1:]))
     assert np.all(orders > 1.8), (errs, orders)   # measured 1.93, 1.97
-    assert errs[-1] < 1e-4
+    assert errs[-1] < 1e-4                         # measured 7.6e-5
 
 
 def test_fill_1d_constant_flow_rate_inlet_pressure():

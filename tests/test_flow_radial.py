@@ -10,24 +10,13 @@ hole is exact. The front is measured from the resin itself: its volume gives the
 equivalent radius; its second moments the ellipse's axes and orientation.
 """
 
-import json
-import os
-
 import numpy as np
 import pytest
-from flow_meshes import flow_model, polar_plate
-from scipy.special import lambertw
+from flow_meshes import MU, N_POR, P_IN, R0, RADIAL, flow_model, front_radius, polar_plate
 
-REF = json.load(open(os.path.join(os.path.dirname(__file__), "refs", "radial.json")))
+REF = RADIAL
 INP = REF["inputs"]
-N_POR, MU, P_IN, R0 = INP["n"], INP["mu"], INP["p_in"], INP["r0"]
 H = 1.0  # plate thickness (mm)
-
-
-def front_radius(t, K, r0=R0):
-    """r_f(t) from the Lambert-W closed form of the reference (hole radius ``r0``)."""
-    z = 4.0 * t * K * P_IN / (N_POR * MU * r0**2) - 1.0
-    return r0 * np.sqrt(z / np.real(lambertw(z / np.e)))
 
 
 def test_closed_form_matches_reference_tables():
@@ -49,7 +38,7 @@ def run(mesh, law, times):
         yield t, model
 
 
-def test_isotropic_front_radius_within_2_percent():
+def test_isotropic_front_radius_within_0_3_percent():
     mesh = polar_plate(R0, 50.0, 60, 8, thickness=H, quarter=True)
     times = [r["t_s"] for r in REF["isotropic"]["time_to_reach"] if r["r_f_mm"] <= 40]
     times += [r["t_s"] for r in REF["isotropic"]["table"] if r["r_f_mm"] <= 45]
@@ -61,9 +50,9 @@ def test_isotropic_front_radius_within_2_percent():
         area = model.resin.volume.sum() / (N_POR * H) * 4.0          # quarter plate
         r_num = np.sqrt(area / np.pi + R0**2)
         errs.append(r_num / rows[t] - 1.0)
-        assert model.resin.balance_error() < 1e-10
+        assert abs(model.resin.balance_error()) < 1e-10     # measured 1.6e-14
     assert len(errs) == 7
-    assert np.max(np.abs(errs)) < 0.02, errs            # measured ≤ 1.1e-3
+    assert np.max(np.abs(errs)) < 0.003, errs           # measured ≤ 9.9e-4
 
 
 def ellipse_axes(model, mesh, hole_moment):
@@ -88,7 +77,13 @@ ANISO = {"law": "constant", "K1": INP["Kx"], "K2": INP["Ky"]}
 
 @pytest.mark.parametrize("angle", [0.0, 30.0])
 def test_elliptic_front_elliptic_hole(angle):
-    """Exact reference: elliptical hole; fibers (K1) and hole rotated by ``angle``."""
+    """Exact reference: elliptical hole; fibers (K1) and hole rotated by ``angle``.
+
+    The mesh is the isotropic polar grid stretched by (√(Kx/Ke), √(Ky/Ke)): the discrete
+    problem is the isotropic one mapped, so axis ratio and orientation are exact to
+    round-off (measured 1.6e-15 and 6e-14°) and the sizes carry the isotropic error
+    (measured +2.4e-3 … +2.6e-3).
+    """
     mesh = polar_plate(R0, 60.0, 50, 40, thickness=H, scale=(SX, SY), rotate=angle,
                        fiber_angle=angle)
     c, s = np.cos(np.radians(angle)), np.sin(np.radians(angle))
@@ -97,18 +92,21 @@ def test_elliptic_front_elliptic_hole(angle):
     rows = [r for r in REF["anisotropic"]["table"] if r["x_f_mm"] < 50]
     for (_t, model), row in zip(run(mesh, ANISO, [r["t_s"] for r in rows]), rows):
         a, b, ang = ellipse_axes(model, mesh, hole)
-        assert a / b == pytest.approx(REF["anisotropic"]["axis_ratio_xf_over_yf"], rel=0.03)
-        assert a == pytest.approx(row["x_f_mm"], rel=0.02)
-        assert b == pytest.approx(row["y_f_mm"], rel=0.02)
-        assert abs((ang - angle + 90) % 180 - 90) < 0.5
+        assert a / b == pytest.approx(REF["anisotropic"]["axis_ratio_xf_over_yf"], rel=1e-12)
+        assert a == pytest.approx(row["x_f_mm"], rel=0.008)
+        assert b == pytest.approx(row["y_f_mm"], rel=0.008)
+        assert abs((ang - angle + 90) % 180 - 90) < 1e-9
 
 
+@pytest.mark.slow
 def test_elliptic_front_rotated_fibers_circular_hole():
     """Fibers at 30° on a mesh that knows nothing of them: the ellipse turns with K.
 
     Circular hole: the reference is the equal-area approximation, whose error decays as
     the front grows (measured axis-ratio error 2.0 % at x_f ≈ 30 mm, 1.4 % at 39 mm and
-    1.2 % at 46 mm on this mesh; 1.3 % and 0.7 % at 25 and 45 mm on a finer one).
+    1.2 % at 46 mm on this mesh; 1.3 % and 0.7 % at 25 and 45 mm on a finer one). The
+    polar grid is symmetric about the fiber direction (48 sectors of 7.5°), so the
+    orientation is exact (measured 6e-14°).
     """
     mesh = polar_plate(R0, 60.0, 40, 48, thickness=H, fiber_angle=30.0)
     hole = np.pi / 4 * R0**4 * np.eye(2)
@@ -116,5 +114,8 @@ def test_elliptic_front_rotated_fibers_circular_hole():
     for _, model in run(mesh, ANISO, [20.0, 40.0, 60.0]):
         a, b, ang = ellipse_axes(model, mesh, hole)
         ratios.append(a / b)
-        assert abs(ang - 30.0) < 1.0
-    np.testing.assert_allclose(ratios, REF["anisotropic"]["axis_ratio_xf_over_yf"], rtol=0.03)
+        assert abs(ang - 30.0) < 1e-9
+    err = np.array(ratios) / REF["anisotropic"]["axis_ratio_xf_over_yf"] - 1.0
+    # measured -1.95 %, -1.41 %, -1.20 %: short, and shrinking as the front grows
+    assert np.all((err < 0.0) & (err > -0.03)), err
+    assert np.all(np.diff(np.abs(err)) < 0.0), err

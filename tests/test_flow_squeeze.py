@@ -37,6 +37,11 @@ def squeeze_scene(law, solver=None, source="pore_volume_change"):
     }
 
 
+#: the plate force integrates the nodal (exact) parabola interpolated linearly, which
+#: underestimates ∫ p by h²/(4 L²) = 1/(4 n²) on n elements along x (here 2.5e-5)
+FORCE_FACTOR = 1.0 - 0.25 / 100**2
+
+
 def plate_force(res, registry_p, x):
     """∫ p ds over the top face per unit width (N/mm)."""
     ids, w = face_weights(x, res.mesh.region_faces("top"))
@@ -54,8 +59,10 @@ def test_squeeze_deformable_permeability(source):
         p = sim.registry.read("pressure")
         x = sim.registry.read("coordinates")
         ref = rows[t]
-        assert p.max() == pytest.approx(ref["p_x0_MPa"], rel=0.01)
-        assert plate_force(sim, p, x) == pytest.approx(ref["F_N_per_mm"], rel=0.01)
+        # uniform φ: the nodal pressure is the parabola itself (measured 2e-12)
+        assert p.max() == pytest.approx(ref["p_x0_MPa"], rel=1e-9)
+        assert plate_force(sim, p, x) == pytest.approx(FORCE_FACTOR * ref["F_N_per_mm"],
+                                                       rel=1e-9)
         assert sim.registry.read("fiber_volume_content")[0] == pytest.approx(ref["phi"],
                                                                              rel=1e-12)
         checked += 1
@@ -67,7 +74,7 @@ def test_squeeze_deformable_permeability(source):
         sel = np.isclose(probe["t"], t)
         exact = np.array(REF["profiles_p_MPa"][f"t={t}"])
         scale = exact.max()
-        np.testing.assert_allclose(probe["pressure"][sel], exact, atol=0.01 * scale)
+        np.testing.assert_allclose(probe["pressure"][sel], exact, atol=1e-9 * scale)
     # expelled resin = lost pore volume (fibers conserved)
     bal = res.summary["submodels"]["flow"]["resin_balance"]
     assert abs(bal["relative_error"]) < 1e-10
@@ -83,9 +90,9 @@ def test_squeeze_rigid_permeability():
         sim.step()
         ref = rows[round(sim.t, 6)]
         p = sim.registry.read("pressure")
-        assert p.max() == pytest.approx(ref["rigidK_p_x0_MPa"], rel=0.01)
+        assert p.max() == pytest.approx(ref["rigidK_p_x0_MPa"], rel=1e-9)   # measured 2e-11
         assert plate_force(sim, p, sim.registry.read("coordinates")) == pytest.approx(
-            ref["rigidK_F_N_per_mm"], rel=0.01)
+            FORCE_FACTOR * ref["rigidK_F_N_per_mm"], rel=1e-9)
     # nodal exactness of linear elements in 1D: p at the nodes is the parabola itself
     x = sim.registry.read("coordinates")[:, 0]
     h = INP["h0"] - INP["v"] * 2.0
@@ -100,4 +107,4 @@ def test_squeeze_with_amg_matches_direct():
         res = wcm_core.run(squeeze_scene({"law": "exponential"}, solver=solver))
         ps.append(res.fields["pressure"])
         assert abs(res.summary["submodels"]["flow"]["resin_balance"]["relative_error"]) < 1e-10
-    np.testing.assert_allclose(ps[1], ps[0], rtol=0, atol=1e-8 * ps[0].max())
+    np.testing.assert_allclose(ps[1], ps[0], rtol=0, atol=1e-12 * ps[0].max())  # 1.9e-13
