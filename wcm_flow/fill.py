@@ -37,6 +37,8 @@ def fill_step_limit(resin, pore, pore_rate, inflow, active, h_max):
     active : ndarray of bool (n,)
         Control volumes whose fill is free to change (not yet filled, no vent, no
         pressure inlet).
+    h_max : float
+        Time left in the coupling step (s).
 
     Returns
     -------
@@ -56,8 +58,8 @@ def fill_step_limit(resin, pore, pore_rate, inflow, active, h_max):
 
 
 def positive_couplings(pattern, data):
-    """Off-diagonal entries A_ij > 0 of the Darcy matrix, row by row: ``(ptr, j, A_ij)``
-    with the entries of row i at ``ptr[i]:ptr[i+1]``.
+    """Off-diagonal entries A_ij > 0 of the Darcy matrix (``pattern``, CSR ``data``), row
+    by row: ``(ptr, j, A_ij)`` with the entries of row i at ``ptr[i]:ptr[i+1]``.
 
     The trilinear matrix has them for anisotropic K on elements not stretched with it
     (e.g. K1/K2 > 2 on square elements: the neighbours across the fibers) and for thin
@@ -156,6 +158,13 @@ class FrontProbe:
     ``end``; the front is where it first drops below one half (linear between samples),
     reported as the distance from ``start`` (mm). A line that is filled all along reports
     its length; one that is empty at its start reports 0.
+
+    Parameters
+    ----------
+    spec : dict
+        A validated ``[[flow.front_probes]]`` entry (``name``, ``start``, ``end``, ``n``).
+    mesh : wcm_core.Mesh
+        Samples are located in its reference geometry; samples outside count as empty.
     """
 
     def __init__(self, spec, mesh):
@@ -170,6 +179,8 @@ class FrontProbe:
         self.inside = self.element >= 0
 
     def position(self, fill):
+        """Distance (mm) from ``start`` to where the nodal fill factor ``fill`` (n,) first
+        drops below one half along the line."""
         f = np.einsum("pa,pa->p", self.shape, fill[self.nodes])
         f = np.where(self.inside, f, 0.0)
         below = np.flatnonzero(f < 0.5)

@@ -26,6 +26,7 @@ import numpy as np
 
 @numba.njit(cache=True)
 def dot(a, b):
+    """Serial inner product a·b (compiled)."""
     s = 0.0
     for i in range(len(a)):
         s += a[i] * b[i]
@@ -54,6 +55,17 @@ def vcycle(ml, b, lvl=0):
     """One V-cycle from a zero guess on level ``lvl`` of a pyamg hierarchy: z ≈ A⁻¹ b.
 
     Symmetric smoothers make it a symmetric positive definite preconditioner.
+
+    Parameters
+    ----------
+    ml : pyamg.multilevel.MultilevelSolver
+    b : ndarray
+        Right-hand side on level ``lvl``.
+    lvl : int
+
+    Returns
+    -------
+    ndarray
     """
     level = ml.levels[lvl]
     A = level.A
@@ -79,7 +91,17 @@ FLOOR = 2.0
 
 
 def roundoff_floor(A, x):
-    """‖b - A x‖ that rounding of x and of the mat-vec alone produces: FLOOR·eps·‖|A| |x|‖."""
+    """‖b - A x‖ that rounding of x and of the mat-vec alone produces: FLOOR·eps·‖|A| |x|‖.
+
+    Parameters
+    ----------
+    A : scipy.sparse matrix
+    x : ndarray
+
+    Returns
+    -------
+    float
+    """
     return FLOOR * np.finfo(float).eps * float(np.linalg.norm(abs(A) @ np.abs(x)))
 
 
@@ -91,6 +113,19 @@ def pcg(A, b, x0, ml, rtol, maxiter):
     restarts from the current iterate with the true residual, unless that residual is
     already at the round-off floor (:func:`roundoff_floor`: strong anisotropy on thin
     elements puts it above rtol ‖b‖ for any x in double precision); then it stops there.
+
+    Parameters
+    ----------
+    A : scipy.sparse matrix
+        Symmetric positive definite.
+    b : ndarray
+    x0 : ndarray or None
+        Start; None: zero.
+    ml : pyamg.multilevel.MultilevelSolver
+        The preconditioner's hierarchy (symmetric smoothers).
+    rtol : float
+        Relative tolerance on ‖b - A x‖ / ‖b‖.
+    maxiter : int
 
     Returns
     -------

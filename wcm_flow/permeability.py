@@ -29,7 +29,18 @@ _K = {"units": "mm²", "gt": 0.0}
 
 
 class PermeabilityLaw:
-    """Base class: ``principal(phi) -> (K1, K2, K3)``, arrays shaped like ``phi`` (mm²)."""
+    """Base class of the laws: ``principal(phi) -> (K1, K2, K3)``.
+
+    Parameters
+    ----------
+    params : dict
+        Values of :attr:`parameters`, validated.
+
+    Attributes
+    ----------
+    parameters : Section
+        The law's keys in ``permeability = {law = "name", ...}`` (class attribute).
+    """
 
     parameters = Section({})
 
@@ -37,6 +48,18 @@ class PermeabilityLaw:
         self.params = dict(params)
 
     def principal(self, phi):
+        """Principal permeabilities at fiber volume content ``phi``.
+
+        Parameters
+        ----------
+        phi : float or ndarray
+
+        Returns
+        -------
+        tuple of three ndarrays
+            K1 (fibers), K2 (in-plane perpendicular), K3 (stacking normal), shaped like
+            ``phi`` (mm²).
+        """
         raise NotImplementedError
 
 

@@ -72,9 +72,23 @@ SCHEMA = Section({
 def apply_dirichlet(pattern, data, b, fixed, values):
     """System with the rows and columns of ``fixed`` nodes eliminated, shape kept.
 
-    Returns ``(data, rhs)``: entries in fixed rows or columns are zero, the fixed diagonal
-    keeps its value d (so the scaling of the matrix is unchanged) with rhs = d·value, and
-    the free rows carry b - A_fd p_d.
+    Parameters
+    ----------
+    pattern : wcm_flow.assembly.DarcyPattern
+    data : ndarray (nnz,)
+        CSR data of A.
+    b : ndarray (n,)
+    fixed : ndarray of bool (n,)
+    values : ndarray (n,)
+        Prescribed values (read on ``fixed``).
+
+    Returns
+    -------
+    data : ndarray (nnz,)
+        Entries in fixed rows or columns are zero; the fixed diagonal keeps its value d
+        (so the scaling of the matrix is unchanged).
+    rhs : ndarray (n,)
+        d·value on fixed rows, b - A_fd p_d on the free ones.
     """
     pd = np.where(fixed, values, 0.0)
     A = pattern.matrix(data)
@@ -88,17 +102,45 @@ def apply_dirichlet(pattern, data, b, fixed, values):
 
 
 class DirectSolver:
-    """Sparse LU solve (scipy SuperLU); for small problems and tests."""
+    """Sparse LU solve (scipy SuperLU); for small problems and tests.
 
-    kind = "direct"
+    Parameters
+    ----------
+    params : dict
+        The validated ``[flow.solver]`` table.
+
+    Attributes
+    ----------
+    stats : dict
+        Of the last solve: ``iterations`` (0), ``residual`` (relative), ``solve_time``.
+    """
 
     def __init__(self, params):
         self.params = params
         self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0}
 
     def solve(self, A, b, x0=None, free=None):
-        """Solve ``A x = b``; with ``free`` given, the other rows are identity rows of the
-        Dirichlet elimination and only the free block is factorised."""
+        """Solve ``A x = b``.
+
+        Parameters
+        ----------
+        A : scipy.sparse matrix (n × n)
+        b : ndarray (n,)
+        x0 : ndarray, optional
+            Ignored (the interface of :class:`AMGSolver`).
+        free : ndarray of bool (n,), optional
+            The other rows are scaled identity rows of the Dirichlet elimination: only
+            the free block is factorised.
+
+        Returns
+        -------
+        ndarray (n,)
+
+        Raises
+        ------
+        RunError
+            Non-finite solution (a singular system).
+        """
         t0 = time.perf_counter()
         if free is None:
             x = spla.spsolve(A.tocsc(), b)
@@ -124,9 +166,23 @@ class AMGSolver:
     needs more than ``rebuild_factor`` × the iterations of the first solve after the
     last rebuild, or fails to converge; then it is rebuilt (and a failed solve retried).
     A solve that fails on a fresh hierarchy raises a RunError with the residual history.
-    """
 
-    kind = "amg"
+    Parameters
+    ----------
+    params : dict
+        The validated ``[flow.solver]`` table.
+
+    Attributes
+    ----------
+    strength : str
+        Strength of connection in use (``"auto"`` may switch it to ``"evolution"``).
+    base_iterations : int or None
+        CG iterations of the first solve after the last rebuild (the reuse rule's
+        reference).
+    stats : dict
+        Of the last solve: ``iterations``, ``residual``, ``setup_time``, ``solve_time``,
+        ``rebuilt``, ``discarded_iterations``; ``rebuilds`` counts all builds.
+    """
 
     def __init__(self, params):
         self.params = params
@@ -165,8 +221,27 @@ class AMGSolver:
     def solve(self, A, b, x0=None, free=None):
         """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``.
 
-        ``free`` is accepted for the interface of :class:`DirectSolver` and not used: the
-        full-size system keeps the hierarchy reusable."""
+        Parameters
+        ----------
+        A : scipy.sparse.csr_matrix (n × n)
+            Symmetric positive definite (Dirichlet rows eliminated, pattern kept).
+        b : ndarray (n,)
+        x0 : ndarray (n,), optional
+            CG start; None: zero.
+        free : ndarray of bool, optional
+            Accepted for the interface of :class:`DirectSolver` and not used: the
+            full-size system keeps the hierarchy reusable.
+
+        Returns
+        -------
+        ndarray (n,)
+
+        Raises
+        ------
+        RunError
+            CG did not converge on a fresh hierarchy (the residual history in its
+            diagnostic).
+        """
         self.stats["setup_time"] = 0.0
         self.stats["rebuilt"] = False
         nb = np.linalg.norm(b)
@@ -229,5 +304,15 @@ class AMGSolver:
 
 
 def make_solver(params):
-    """Solver object of a validated ``[flow.solver]`` table."""
+    """Solver object of a validated ``[flow.solver]`` table.
+
+    Parameters
+    ----------
+    params : dict
+        ``kind`` selects :class:`AMGSolver` (``"amg"``) or :class:`DirectSolver`.
+
+    Returns
+    -------
+    AMGSolver or DirectSolver
+    """
     return (AMGSolver if params["kind"] == "amg" else DirectSolver)(params)
