@@ -68,7 +68,7 @@ def radial(rings):
         t = t1
         z = 4 * t * K * P_IN / (N_POR * MU * r0**2) - 1
         rf = r0 * np.sqrt(z / np.real(lambertw(z / np.e)))
-        r_num = np.sqrt(4 * model.resin.sum() / (N_POR * np.pi) + r0**2)
+        r_num = np.sqrt(4 * model.resin.volume.sum() / (N_POR * np.pi) + r0**2)
         err = max(err, abs(r_num / rf - 1))
     return err
 
