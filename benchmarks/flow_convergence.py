@@ -1,6 +1,6 @@
 """Work–precision study of the flow submodel: error vs run time and observed order.
 
-Cases (references in ../shared/refs):
+Cases (closed-form references, as in tests/refs):
 
 - 1D filling at constant inlet pressure: max relative front error |x_f/√(80 t) - 1| over
   t ∈ [20, 125] s (sampled every 0.25 s), x_f = resin volume / (n A);
@@ -68,13 +68,13 @@ def radial(rings):
         t = t1
         z = 4 * t * K * P_IN / (N_POR * MU * r0**2) - 1
         rf = r0 * np.sqrt(z / np.real(lambertw(z / np.e)))
-        r_num = np.sqrt(4 * model.resin.sum() / (N_POR * np.pi) + r0**2)
+        r_num = np.sqrt(4 * model.resin.volume.sum() / (N_POR * np.pi) + r0**2)
         err = max(err, abs(r_num / rf - 1))
     return err
 
 
 def squeeze(cells):
-    from wcm_flow.fill import face_weights
+    from wcm_flow.inlets import face_weights
 
     kr = 0.008 * np.exp(-14.28 * 0.42)
     sc = {"time": {"end": 2.0, "step": 0.5},

@@ -1,9 +1,30 @@
-"""Meshes for the flow tests that the stack generator cannot make (a plate with a hole)."""
+"""Helpers of the flow tests: meshes the stack generator cannot make (a plate with a
+hole), a flow submodel outside the driver, and the radial-injection reference."""
+
+import json
+import os
 
 import numpy as np
+from scipy.special import lambertw
 
 from wcm_core import Mesh
 from wcm_core.mesh import frames_from_angles
+
+# radial injection from a hole into a rigid plate: closed forms and tables
+with open(os.path.join(os.path.dirname(__file__), "refs", "radial.json")) as _fh:
+    RADIAL = json.load(_fh)
+
+N_POR, MU, P_IN, R0 = (RADIAL["inputs"][k] for k in ("n", "mu", "p_in", "r0"))
+
+
+def front_radius(t, K, r0=R0):
+    """Radial front r_f(t) for permeability K from a hole of radius ``r0`` at pressure P_IN.
+
+    The closed form t* = (2R² ln R - R² + 1)/4, R = r_f/r0, t = t* n μ r0²/(K p_in),
+    inverted with Lambert W.
+    """
+    z = 4.0 * t * K * P_IN / (N_POR * MU * r0**2) - 1.0
+    return r0 * np.sqrt(z / np.real(lambertw(z / np.e)))
 
 
 def polar_plate(r0, r_out, n_rings, n_theta, thickness=1.0, quarter=False, scale=(1.0, 1.0),
@@ -40,10 +61,12 @@ def polar_plate(r0, r_out, n_rings, n_theta, thickness=1.0, quarter=False, scale
     return mesh
 
 
-def flow_model(mesh, flow, phi0=0.5, gravity=None):
+def flow_model(mesh, flow, phi0=0.5, gravity=None, moving=False):
     """A flow submodel on ``mesh`` with the core fields published, outside the driver.
 
-    For meshes the scene generator cannot make; ``flow`` is the ``[flow]`` table.
+    For meshes the scene generator cannot make; ``flow`` is the ``[flow]`` table. With
+    ``moving`` the registry declares ``coordinates`` (owner ``"test"``, not yet
+    published) as a moving-mesh provider would: the test publishes them.
     """
     from wcm_core.registry import FieldRegistry
     from wcm_core.schema import validate
@@ -66,5 +89,8 @@ def flow_model(mesh, flow, phi0=0.5, gravity=None):
         from wcm_core.errors import SceneError
 
         raise SceneError(problems)
+    if moving:
+        reg.declare("coordinates", "node", (3,), "mm", "test")
+    model.declare(reg, mesh)
     model.setup(reg, mesh)
     return model, reg

@@ -1,4 +1,4 @@
-"""Fill factor on nodal control volumes (FE/CV) and flow-front output.
+"""The fill-factor algorithms of the FE/CV method and the flow-front output.
 
 Each node a owns a control volume with pore volume P_a = ∫ N_a (1 - φ) dv and holds a
 resin volume R_a; its fill factor is f_a = R_a / P_a. Over a sub-step of length h with
@@ -10,7 +10,9 @@ and R_a += Q_a h exactly (so the resin balance holds to round-off, whatever the 
 solver's tolerance: a residual only shows as f slightly off 1). Where positive
 off-diagonal couplings of A would drain an open control volume, the edge fluxes are
 limited conservatively first (:func:`limit_front_outflow`). The sub-step ends when the
-next control volume fills (or empties): :func:`fill_step_limit`.
+next control volume fills (or empties): :func:`fill_step_limit`. The resin volumes
+themselves and the balance are kept by :class:`wcm_flow.resin.ResinVolumes`;
+:class:`FrontProbe` reports where the fill factor drops below one half along a line.
 """
 
 from __future__ import annotations
@@ -35,6 +37,8 @@ def fill_step_limit(resin, pore, pore_rate, inflow, active, h_max):
     active : ndarray of bool (n,)
         Control volumes whose fill is free to change (not yet filled, no vent, no
         pressure inlet).
+    h_max : float
+        Time left in the coupling step (s).
 
     Returns
     -------
@@ -54,8 +58,8 @@ def fill_step_limit(resin, pore, pore_rate, inflow, active, h_max):
 
 
 def positive_couplings(pattern, data):
-    """Off-diagonal entries A_ij > 0 of the Darcy matrix, row by row: ``(ptr, j, A_ij)``
-    with the entries of row i at ``ptr[i]:ptr[i+1]``.
+    """Off-diagonal entries A_ij > 0 of the Darcy matrix (``pattern``, CSR ``data``), row
+    by row: ``(ptr, j, A_ij)`` with the entries of row i at ``ptr[i]:ptr[i+1]``.
 
     The trilinear matrix has them for anisotropic K on elements not stretched with it
     (e.g. K1/K2 > 2 on square elements: the neighbours across the fibers) and for thin
@@ -146,21 +150,6 @@ def limit_front_outflow(inflow, p, couplings, open_, A):
     inflow = inflow - np.bincount(k, red, n) + np.bincount(jj, red, n)
     return inflow, float(-f.sum())
 
-def face_weights(points, quads):
-    """Nodal weights ∫ N_a ds over boundary quads (2×2 Gauss), as (node ids, weights)."""
-    g = np.array([-1.0, 1.0]) / np.sqrt(3.0)
-    xi = np.array([[a, b] for a in g for b in g])              # (4, 2)
-    n = 0.25 * np.array([(1 - xi[:, 0]) * (1 - xi[:, 1]), (1 + xi[:, 0]) * (1 - xi[:, 1]),
-                         (1 + xi[:, 0]) * (1 + xi[:, 1]), (1 - xi[:, 0]) * (1 + xi[:, 1])]).T
-    d0 = 0.25 * np.array([-(1 - xi[:, 1]), (1 - xi[:, 1]), (1 + xi[:, 1]), -(1 + xi[:, 1])]).T
-    d1 = 0.25 * np.array([-(1 - xi[:, 0]), -(1 + xi[:, 0]), (1 + xi[:, 0]), (1 - xi[:, 0])]).T
-    xq = points[quads]                                         # (k, 4, 3)
-    t0 = np.einsum("qa,kai->kqi", d0, xq)
-    t1 = np.einsum("qa,kai->kqi", d1, xq)
-    da = np.linalg.norm(np.cross(t0, t1), axis=-1)             # (k, 4) area Jacobian
-    w = np.einsum("kq,qa->ka", da, n)
-    return quads.ravel(), w.ravel()
-
 
 class FrontProbe:
     """Flow-front position along a line of material points (reference geometry).
@@ -169,6 +158,13 @@ class FrontProbe:
     ``end``; the front is where it first drops below one half (linear between samples),
     reported as the distance from ``start`` (mm). A line that is filled all along reports
     its length; one that is empty at its start reports 0.
+
+    Parameters
+    ----------
+    spec : dict
+        A validated ``[[flow.front_probes]]`` entry (``name``, ``start``, ``end``, ``n``).
+    mesh : wcm_core.Mesh
+        Samples are located in its reference geometry; samples outside count as empty.
     """
 
     def __init__(self, spec, mesh):
@@ -183,6 +179,8 @@ class FrontProbe:
         self.inside = self.element >= 0
 
     def position(self, fill):
+        """Distance (mm) from ``start`` to where the nodal fill factor ``fill`` (n,) first
+        drops below one half along the line."""
         f = np.einsum("pa,pa->p", self.shape, fill[self.nodes])
         f = np.where(self.inside, f, 0.0)
         below = np.flatnonzero(f < 0.5)

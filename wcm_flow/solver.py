@@ -2,7 +2,10 @@
 
 Both take the symmetric positive definite system with Dirichlet rows replaced by
 scaled identity rows (:func:`apply_dirichlet`), so that the matrix shape and pattern
-never change and an AMG hierarchy can be reused across steps (DESIGN §3.2).
+never change and an AMG hierarchy can be reused across steps (its fine level swapped
+for the new matrix). The hierarchy comes from :func:`wcm_core.linalg.smoothed_aggregation`
+(fixed seed, sparse-LU coarse solve) with the flow's strength, smoother and constant
+near-null space.
 
 Examples
 --------
@@ -23,7 +26,7 @@ import scipy.sparse.linalg as spla
 from pyamg.relaxation.smoothing import change_smoothers
 
 from wcm_core.errors import RunError
-from wcm_core.reproducible import fixed_seed
+from wcm_core.linalg import smoothed_aggregation
 from wcm_core.schema import Choice, Float, Int, Section
 
 from . import krylov
@@ -39,7 +42,7 @@ POST = ("gauss_seidel", {"sweep": "symmetric"})
 #: on the benchmark meshes up to 300k nodes; on K3/K1 = 1e3, aspect 10 it does not converge)
 AUTO_PROBE = 30
 
-#: prolongator_degree = 0: degree 2 above this many unknowns (source law, 90°, first solve
+#: prolongator_degree = 0: degree 2 above this many unknowns (exponential law, 90°, first solve
 #: from zero: 33 → 22 CG iterations on 300k nodes; on 38k nodes 25 → 22 but ~+20 % per
 #: update, so degree 1 there)
 AUTO_DEGREE2 = 100_000
@@ -69,9 +72,23 @@ SCHEMA = Section({
 def apply_dirichlet(pattern, data, b, fixed, values):
     """System with the rows and columns of ``fixed`` nodes eliminated, shape kept.
 
-    Returns ``(data, rhs)``: entries in fixed rows or columns are zero, the fixed diagonal
-    keeps its value d (so the scaling of the matrix is unchanged) with rhs = d·value, and
-    the free rows carry b - A_fd p_d.
+    Parameters
+    ----------
+    pattern : wcm_flow.assembly.DarcyPattern
+    data : ndarray (nnz,)
+        CSR data of A.
+    b : ndarray (n,)
+    fixed : ndarray of bool (n,)
+    values : ndarray (n,)
+        Prescribed values (read on ``fixed``).
+
+    Returns
+    -------
+    data : ndarray (nnz,)
+        Entries in fixed rows or columns are zero; the fixed diagonal keeps its value d
+        (so the scaling of the matrix is unchanged).
+    rhs : ndarray (n,)
+        d·value on fixed rows, b - A_fd p_d on the free ones.
     """
     pd = np.where(fixed, values, 0.0)
     A = pattern.matrix(data)
@@ -85,17 +102,45 @@ def apply_dirichlet(pattern, data, b, fixed, values):
 
 
 class DirectSolver:
-    """Sparse LU solve (scipy SuperLU); for small problems and tests."""
+    """Sparse LU solve (scipy SuperLU); for small problems and tests.
 
-    kind = "direct"
+    Parameters
+    ----------
+    params : dict
+        The validated ``[flow.solver]`` table.
+
+    Attributes
+    ----------
+    stats : dict
+        Of the last solve: ``iterations`` (0), ``residual`` (relative), ``solve_time``.
+    """
 
     def __init__(self, params):
         self.params = params
         self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0}
 
     def solve(self, A, b, x0=None, free=None):
-        """Solve ``A x = b``; with ``free`` given, the other rows are identity rows of the
-        Dirichlet elimination and only the free block is factorised."""
+        """Solve ``A x = b``.
+
+        Parameters
+        ----------
+        A : scipy.sparse matrix (n × n)
+        b : ndarray (n,)
+        x0 : ndarray, optional
+            Ignored (the interface of :class:`AMGSolver`).
+        free : ndarray of bool (n,), optional
+            The other rows are scaled identity rows of the Dirichlet elimination: only
+            the free block is factorised.
+
+        Returns
+        -------
+        ndarray (n,)
+
+        Raises
+        ------
+        RunError
+            Non-finite solution (a singular system).
+        """
         t0 = time.perf_counter()
         if free is None:
             x = spla.spsolve(A.tocsc(), b)
@@ -112,12 +157,6 @@ class DirectSolver:
                            "system: is there a vent or a pressure inlet?)", {"solver": "direct"})
         return x
 
-    def snapshot(self):
-        return None
-
-    def restore(self, state):
-        pass
-
 
 class AMGSolver:
     """CG preconditioned by a reusable pyamg smoothed-aggregation hierarchy.
@@ -127,9 +166,23 @@ class AMGSolver:
     needs more than ``rebuild_factor`` × the iterations of the first solve after the
     last rebuild, or fails to converge; then it is rebuilt (and a failed solve retried).
     A solve that fails on a fresh hierarchy raises a RunError with the residual history.
-    """
 
-    kind = "amg"
+    Parameters
+    ----------
+    params : dict
+        The validated ``[flow.solver]`` table.
+
+    Attributes
+    ----------
+    strength : str
+        Strength of connection in use (``"auto"`` may switch it to ``"evolution"``).
+    base_iterations : int or None
+        CG iterations of the first solve after the last rebuild (the reuse rule's
+        reference).
+    stats : dict
+        Of the last solve: ``iterations``, ``residual``, ``setup_time``, ``solve_time``,
+        ``rebuilt``, ``discarded_iterations``; ``rebuilds`` counts all builds.
+    """
 
     def __init__(self, params):
         self.params = params
@@ -140,8 +193,6 @@ class AMGSolver:
                       "rebuilt": False, "strength": self.strength, "discarded_iterations": 0}
 
     def _build(self, A):
-        import pyamg
-
         p = self.params
         # evolution with the D_A projection copes with thin elements whose strong
         # through-thickness coupling the symmetric measure misreads (Q1 anisotropy puts
@@ -152,10 +203,9 @@ class AMGSolver:
         smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": degree})
         t0 = time.perf_counter()
         # pyamg may compact its input in place (evolution strength): give it a copy
-        with fixed_seed():   # pyamg's spectral-radius estimate starts from a random vector
-            self.ml = pyamg.smoothed_aggregation_solver(
-                A.copy(), B=np.ones((A.shape[0], 1)), strength=strength, max_coarse=500,
-                coarse_solver="splu", presmoother=PRE, postsmoother=POST, smooth=smooth)
+        self.ml = smoothed_aggregation(A.copy(), B=np.ones((A.shape[0], 1)),
+                                       strength=strength, presmoother=PRE, postsmoother=POST,
+                                       smooth=smooth)
         self.stats["setup_time"] += time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.base_iterations = None
@@ -171,8 +221,27 @@ class AMGSolver:
     def solve(self, A, b, x0=None, free=None):
         """Solve ``A x = b`` to ``rtol`` (relative to ‖b‖), warm-started from ``x0``.
 
-        ``free`` is accepted for the interface of :class:`DirectSolver` and not used: the
-        full-size system keeps the hierarchy reusable."""
+        Parameters
+        ----------
+        A : scipy.sparse.csr_matrix (n × n)
+            Symmetric positive definite (Dirichlet rows eliminated, pattern kept).
+        b : ndarray (n,)
+        x0 : ndarray (n,), optional
+            CG start; None: zero.
+        free : ndarray of bool, optional
+            Accepted for the interface of :class:`DirectSolver` and not used: the
+            full-size system keeps the hierarchy reusable.
+
+        Returns
+        -------
+        ndarray (n,)
+
+        Raises
+        ------
+        RunError
+            CG did not converge on a fresh hierarchy (the residual history in its
+            diagnostic).
+        """
         self.stats["setup_time"] = 0.0
         self.stats["rebuilt"] = False
         nb = np.linalg.norm(b)
@@ -233,13 +302,17 @@ class AMGSolver:
             self.ml = None  # rebuild before the next solve
         return x
 
-    def snapshot(self):
-        return None  # the hierarchy is a preconditioner: any one gives the same answer
-
-    def restore(self, state):
-        pass
-
 
 def make_solver(params):
-    """Solver object of a validated ``[flow.solver]`` table."""
+    """Solver object of a validated ``[flow.solver]`` table.
+
+    Parameters
+    ----------
+    params : dict
+        ``kind`` selects :class:`AMGSolver` (``"amg"``) or :class:`DirectSolver`.
+
+    Returns
+    -------
+    AMGSolver or DirectSolver
+    """
     return (AMGSolver if params["kind"] == "amg" else DirectSolver)(params)
