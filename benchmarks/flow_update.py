@@ -25,8 +25,7 @@ import time
 
 import numpy as np
 
-from wcm_core import hexgeom, stack_mesh
-from wcm_core.registry import FieldRegistry
+from wcm_core import FieldRegistry, declare_core_fields, hexgeom, stack_mesh
 from wcm_core.schema import validate
 from wcm_flow import FlowSubmodel
 from wcm_flow.assembly import assemble_skfem
@@ -53,13 +52,8 @@ class Stand:
     def __init__(self, mesh, law=None, strength="auto", degree=0):
         self.mesh = mesh
         self.v0 = mesh.volumes()
-        reg = FieldRegistry(mesh.n_nodes, mesh.n_elements)
-        for name, loc, shape, value in (
-                ("reference_coordinates", "node", (3,), mesh.points),
-                ("initial_fiber_volume_content", "element", (), np.full(mesh.n_elements, PHI0)),
-                ("material_frame_reference", "element", (3, 3), mesh.frames)):
-            reg.declare(name, loc, shape, "1", "core")
-            reg.publish(name, value, "core")
+        reg = declare_core_fields(FieldRegistry(mesh.n_nodes, mesh.n_elements), mesh,
+                                  fiber_volume_content=PHI0)
         for name, loc, shape in (("coordinates", "node", (3,)),
                                  ("fiber_volume_content", "element", ()),
                                  ("material_frame", "element", (3, 3))):

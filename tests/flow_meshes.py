@@ -68,21 +68,13 @@ def flow_model(mesh, flow, phi0=0.5, gravity=None, moving=False):
     ``moving`` the registry declares ``coordinates`` (owner ``"test"``, not yet
     published) as a moving-mesh provider would: the test publishes them.
     """
-    from wcm_core.registry import FieldRegistry
+    from wcm_core import FieldRegistry, declare_core_fields
     from wcm_core.schema import validate
     from wcm_flow import FlowSubmodel
 
     params = validate(FlowSubmodel.schema, flow)
-    reg = FieldRegistry(mesh.n_nodes, mesh.n_elements)
-    reg.declare("reference_coordinates", "node", (3,), "mm", "core")
-    reg.publish("reference_coordinates", mesh.points, "core")
-    reg.declare("initial_fiber_volume_content", "element", (), "1", "core")
-    reg.publish("initial_fiber_volume_content", np.full(mesh.n_elements, phi0), "core")
-    reg.declare("material_frame_reference", "element", (3, 3), "1", "core")
-    reg.publish("material_frame_reference", mesh.frames, "core")
-    if gravity is not None:
-        reg.declare("gravity", "global", (3,), "mm/s^2", "core")
-        reg.publish("gravity", np.asarray(gravity, dtype=float), "core")
+    reg = declare_core_fields(FieldRegistry(mesh.n_nodes, mesh.n_elements), mesh,
+                              fiber_volume_content=phi0, gravity=gravity)
     model = FlowSubmodel(params, None)
     problems = model.check_scene(mesh)
     if problems:
