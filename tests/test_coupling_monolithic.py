@@ -1,6 +1,7 @@
-"""Monolithic u–p coupling (wcm_coupling.monolithic): its building blocks against the
-reference fluid force and finite differences, Terzaghi against the series, the split
-schemes converging to it as their tolerance tightens, and its error handling and log.
+"""Monolithic u–p coupling (wcm_coupling.monolithic, wcm_coupling.blocks): its building
+blocks against the reference fluid force and finite differences, Terzaghi against the
+series, the split schemes converging to it as their tolerance tightens, and its error
+handling and log.
 
 References: tests/refs/terzaghi.json (Fourier series); the blocks against
 :func:`wcm_coupling.fluid_force.nodal_fluid_force` and central differences of the flow's
@@ -15,6 +16,7 @@ import pytest
 from wcm_core import RunError, SceneError, Simulation
 from wcm_core.mesh import Mesh, stack_mesh
 from wcm_core.output import read_csv
+from wcm_coupling.blocks import face_coupling_matrix, source_jacobian, volume_coupling_matrix
 from wcm_coupling.cases import (
     bottom_line,
     column_nodes,
@@ -24,7 +26,6 @@ from wcm_coupling.cases import (
     terzaghi_scene,
 )
 from wcm_coupling.fluid_force import nodal_fluid_force
-from wcm_coupling.monolithic import face_coupling_matrix, source_jacobian, volume_coupling_matrix
 from wcm_flow.assembly import DarcyPattern
 
 P0 = 0.002          # Terzaghi load (MPa), as terzaghi_scene's default
@@ -309,6 +310,8 @@ def test_force_controlled_press_consolidates_as_the_series():
     col = col[np.argsort(pts[col, 2])]
     depth = pts[col, 2] / 10.0                      # from the drained bottom
     top = sim.mesh.node_sets["top"]
+    f = next(m for m in sim.submodels if m.section == "forming")
+    normal = f.tool_normals()[0]                    # the press's, into the stack
     seen = set()
     while not sim.done:
         sim.step()
@@ -318,10 +321,9 @@ def test_force_controlled_press_consolidates_as_the_series():
         seen.add(T)
         p = np.asarray(sim.registry.read("pressure"))[col] / p0
         pref = np.interp(depth, r["z_over_H"], profiles[T]["p_over_p0"])
-        f = next(m for m in sim.submodels if m.section == "forming")
-        s = -float((f.x[top, 2] - f.X[top, 2]).mean()) / (p0 * 10.0)
+        s = -float(np.asarray(sim.registry.read("displacement"))[top, 2].mean()) / (p0 * 10.0)
         contact = f.diagnostics()["press.force_normal"]
-        fluid = float(np.asarray(sim.registry.read("tool_fluid_force"))[0] @ f.tools_arr[1][0])
+        fluid = float(np.asarray(sim.registry.read("tool_fluid_force"))[0] @ normal)
         print(f"T_v = {T}: max |p/p0 - ref| {np.abs(p - pref).max():.4f}, settlement {s:.4f} "
               f"(series {U[T]:.4f}), press: contact {contact:.3e} + resin {fluid:.3e} N")
         assert np.abs(p - pref).max() < 0.02

@@ -1,4 +1,10 @@
-"""Monolithic u–p coupling: one Newton iteration on skeleton and resin together.
+"""The ``monolithic`` scheme: one Newton iteration on skeleton and resin together.
+
+This module owns the Newton loop (residuals, line search, cut-back, the coupled linear
+solve); the coupling matrices are in :mod:`wcm_coupling.blocks`. It talks to the two
+sides only through :class:`wcm_core.protocols.ImplicitSkeleton` and
+:class:`wcm_core.protocols.SaturatedFlow` and the registry, so a research code's own
+skeleton or flow that implements them can take either place.
 
 Per coupling step [t, t + Δt] (backward Euler), with x the skeleton positions and p the
 nodal pore pressure, the residuals are
@@ -10,13 +16,14 @@ G p = ∫ p ∇N_a dv − ∮_loaded N_a p n da is the fluid force of
 :func:`wcm_coupling.fluid_force.nodal_fluid_force`, V_a = ∫ N_a dv the nodal volumes,
 A the Darcy operator with the pressure stabilisation, b the flow's boundary loads and s
 the skeleton source as the flow defines it — by default the nodal pore-volume change
-(P_a(x) − P_a^n)/Δt, P_a = ∫ N_a (1 − φ) dv (:meth:`wcm_flow.submodel.FlowSubmodel.
-saturated_system`). The Jacobian
+(P_a(x) − P_a^n)/Δt, P_a = ∫ N_a (1 − φ) dv (``SaturatedFlow.saturated_system``). The
+Jacobian
 
     [ K        −G      ] [Δx]     [r_u]
     [ D/Δt      A      ] [Δp] = − [r_p]
 
-uses the exact source derivative D = Δt ∂s/∂x (:func:`source_jacobian`; for the volume
+uses the exact source derivative D = Δt ∂s/∂x (:func:`~wcm_coupling.blocks.source_jacobian`;
+for the volume
 rate D = G_vᵀ, the volume part of G transposed) and neglects the derivatives of G and A
 with respect to x at fixed p (a quasi-Newton: the rate is linear where the pressure is
 large compared to the skeleton's stiffness). The
@@ -30,7 +37,8 @@ A + D diag(K)⁻¹ G / Δt.
 
 After convergence the flow submodel takes the step on the converged geometry (its own
 bookkeeping of resin, vents and fill), which reproduces p; the difference is checked.
-This is the reference the split schemes must converge to (DESIGN §3.3).
+The split schemes converge to this answer as their tolerance tightens
+(tests/test_coupling_monolithic.py), which makes it their reference.
 """
 
 from __future__ import annotations
@@ -41,110 +49,24 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from wcm_core.errors import RunError, SceneError
+from wcm_core.errors import RunError
+from wcm_core.linalg import rigid_modes, smoothed_aggregation, static_pivot_solve
 from wcm_core.plugins import coupling_schemes
-from wcm_core.reproducible import fixed_seed
 from wcm_core.schema import Bool, Choice, Float, Int, Regions, Section
 
-from .fluid_force import _N, _grad_n
+from .base import TwoWayCoupling
+from .blocks import (
+    element_volume_gradients,
+    face_coupling_matrix,
+    source_jacobian,
+    volume_coupling_from,
+    volume_coupling_matrix,
+)
 from .log import CouplingLog
-from .schemes import _Coupled
-
-_CORNERS = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]], dtype=float)
-_Q2 = _CORNERS / np.sqrt(3.0)
-
-
-def volume_coupling_matrix(mesh, x):
-    """G_v (3n × n): G_v[3a + i, b] = ∫ ∂N_a/∂x_i N_b dv on positions x (scikit-fem,
-    trilinear hexahedra, 2 × 2 × 2 Gauss points)."""
-    from skfem import BilinearForm, ElementHex1, ElementVector, asm
-    from skfem.assembly import Basis
-    from skfem.helpers import div
-
-    m = mesh.to_skfem(x)
-    ub = Basis(m, ElementVector(ElementHex1()), intorder=3)
-    pb = ub.with_element(ElementHex1())
-
-    @BilinearForm
-    def coupling(p, v, w):
-        return p * div(v)
-
-    return asm(coupling, pb, ub).tocsr()
-
-
-def face_coupling_matrix(x, faces, n_nodes):
-    """F (3n × n): F[3a + i, b] = ∮ N_a N_b n_i da over outward quads (2 × 2 Gauss)."""
-    if faces is None or not len(faces):
-        return sp.csr_matrix((3 * n_nodes, n_nodes))
-    xf = x[faces]
-    s, t = _Q2[:, 0], _Q2[:, 1]
-    N = 0.25 * (1 + s[:, None] * _CORNERS[:, 0]) * (1 + t[:, None] * _CORNERS[:, 1])
-    dNs = 0.25 * _CORNERS[:, 0] * (1 + t[:, None] * _CORNERS[:, 1])
-    dNt = 0.25 * _CORNERS[:, 1] * (1 + s[:, None] * _CORNERS[:, 0])
-    nda = np.cross(np.einsum("qa,kai->kqi", dNs, xf), np.einsum("qa,kai->kqi", dNt, xf))
-    fe = np.einsum("qa,qb,kqi->kaib", N, N, nda)             # (k, 4, 3, 4)
-    rows = (3 * faces[:, :, None, None] + np.arange(3)[None, None, :, None])
-    rows = np.broadcast_to(rows, fe.shape)
-    cols = np.broadcast_to(faces[:, None, None, :], fe.shape)
-    return sp.csr_matrix((fe.ravel(), (rows.ravel(), cols.ravel())),
-                         shape=(3 * n_nodes, n_nodes))
-
-
-def element_volume_gradients(x, cells):
-    """ge (m, 8, 8, 3) = ∫_e N_a ∇N_b dv and V_ea (m, 8) = ∫_e N_a dv on positions x
-    (2 × 2 × 2 Gauss points, exact for trilinear hexahedra)."""
-    g, det = _grad_n(x[cells])                                # (m, q, 8, 3), (m, q)
-    return np.einsum("qa,mq,mqbi->mabi", _N, det, g), det @ _N
-
-
-def volume_coupling_from(ge, cells, n_nodes):
-    """G_v (3n × n) from the element integrals of :func:`element_volume_gradients`:
-    G_v[3b + i, a] = Σ_e ∫_e N_a ∂N_b/∂x_i dv (the same as
-    :func:`volume_coupling_matrix`, without building a scikit-fem basis)."""
-    m = len(cells)
-    rows = np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3))
-    cols = np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3))
-    return sp.csr_matrix((ge.ravel(), (rows.ravel(), cols.ravel())),
-                         shape=(3 * n_nodes, n_nodes))
-
-
-def source_jacobian(x, cells, phi, pore=True, element_integrals=None):
-    """Δt ∂s/∂x (n × 3n) of the skeleton source: the nodal pore volumes
-    P_a = Σ_e (1 − φ_e) V_ea (``pore``) or the nodal volumes V_a = Σ_e V_ea, with
-    V_ea = ∫_e N_a dv and φ_e = φ0 V0_e / V_e (fibers conserved per element):
-
-        ∂P_a/∂x_b = Σ_e [(1 − φ_e) ∫_e N_a ∇N_b dv + φ_e (V_ea/V_e) ∫_e ∇N_b dv].
-    """
-    ge, vea = (element_volume_gradients(x, cells) if element_integrals is None
-               else element_integrals)
-    if pore:
-        ve = vea.sum(axis=1)
-        dve = ge.sum(axis=1)                                  # (m, 8, 3) ∫_e ∇N_b dv
-        ge = ((1.0 - phi)[:, None, None, None] * ge
-              + (phi[:, None] * vea / ve[:, None])[:, :, None, None] * dve[:, None])
-    m = len(cells)
-    rows = np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3))
-    cols = np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3))
-    n = int(x.shape[0])
-    return sp.csr_matrix((ge.ravel(), (rows.ravel(), cols.ravel())), shape=(n, 3 * n))
-
-
-def _direct_solve(J, rhs):
-    """SuperLU on the coupled Jacobian. Both diagonal blocks (K, A) are positive, so the
-    static diagonal pivots of ``SymmetricMode`` work and keep the structurally symmetric
-    fill small (strip, 3.5k unknowns: 18 ms instead of 29 ms per factorisation, 592k
-    instead of 829k entries); if the solve's residual says otherwise, partial pivoting."""
-    try:
-        x = spla.splu(J, diag_pivot_thresh=0.0, options={"SymmetricMode": True}).solve(rhs)
-        if np.linalg.norm(J @ x - rhs) <= 1e-8 * max(float(np.linalg.norm(rhs)), 1e-300):
-            return x
-    except RuntimeError:
-        pass
-    return spla.splu(J).solve(rhs)
 
 
 @coupling_schemes.register("monolithic")
-class MonolithicCoupling(_Coupled):
+class MonolithicCoupling(TwoWayCoupling):
     """Coupled u–p Newton for the implicit forming integrator (module doc)."""
 
     parameters = Section({
@@ -185,12 +107,8 @@ class MonolithicCoupling(_Coupled):
     def setup(self):
         super().setup()
         self.setup_force_controlled_tools(supported=True)
-        if self.solid.params.get("integrator") != "implicit":
-            raise SceneError([("coupling.scheme", "\"monolithic\" needs forming.integrator "
-                               "= \"implicit\" (the coupled Newton system uses its tangent)")])
-        if not hasattr(self.fluid, "saturated_system"):
-            raise SceneError([("coupling.scheme", f"the flow submodel "
-                               f"'{self.fluid.section}' has no saturated_system()")])
+        self.require_implicit_skeleton("the coupled Newton system uses its tangent")
+        self.require_saturated_flow()
         self.setup_two_way()
         self.log = CouplingLog(self.out_dir)
         self.step_index = 0
@@ -199,6 +117,8 @@ class MonolithicCoupling(_Coupled):
         self._last = {}
         self.dt_next = None
         self.last_residuals = []
+        # per step: the faces the resin loads, those each tool presses on, tool normals
+        self.loaded, self.pressed, self.normals = None, [], None
 
     # -- one coupling step --------------------------------------------------------------
     def advance(self, t, dt):
@@ -206,7 +126,7 @@ class MonolithicCoupling(_Coupled):
         taken = self._interval(t, dt)
         for m in self.others:
             m.advance(t, taken)
-        self._publish_split()
+        self.publish_split()
         return taken
 
     def max_time_step(self, t):
@@ -216,13 +136,13 @@ class MonolithicCoupling(_Coupled):
         """Step from t by dt; on failure repeat with cut-back (sub-steps) down to step.min.
         Returns the step taken (dt, or its first part with an adaptive step)."""
         st = self.params["step"]
-        states = (self.solid.snapshot(), self.fluid.snapshot())
+        states = (self.skeleton.snapshot(), self.flow.snapshot())
         ok, k, why = self._newton(t, dt)
         if ok:
             self._after(dt, k)
             return dt
-        self.solid.restore(states[0])
-        self.fluid.restore(states[1])
+        self.skeleton.restore(states[0])
+        self.flow.restore(states[1])
         h = dt * st["cutback"]
         if h < st["min"]:
             seq = ", ".join(f"{a:.3e}/{b:.3e}" for a, b in self.last_residuals[-6:])
@@ -252,60 +172,20 @@ class MonolithicCoupling(_Coupled):
     def _newton(self, t, dt):
         """Newton on (x, p); returns (converged, iterations, reason)."""
         prm = self.params["newton"]
-        solid, fluid, reg = self.solid, self.fluid, self.registry
-        it = solid.implicit
-        nn = self.mesh.n_nodes
+        sk, reg = self.skeleton, self.registry
         stab = self.params["pressure_stabilisation"]
-        reg.publish("external_force", np.zeros((nn, 3)), "coupling")
+        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
         if stab > 0:    # τ of the step-start geometry, as the strong scheme's first iterate
-            self._publish_stabilisation(stab)
-        fext = solid.begin_implicit_step(t, dt)
-        it.begin(t, dt, fext)
-        loaded = self.loaded_faces()        # contact faces at the step start
-        tool_faces = list(self.contact_faces().values())
-        x = it.guess()
+            self.publish_stabilisation(stab)
+        sk.begin_coupled_step(t, dt)
+        # the faces in contact at the step start carry the resin's load through the step
+        self.loaded = self.loaded_faces()
+        self.pressed = list(self.contact_faces().values())
+        self.normals = sk.tool_normals() if self.force_tools else None
+        x = sk.initial_guess()
         p = np.array(reg.read("pressure"), dtype=float)
-        free_u = it.free
         self.last_residuals = []
-
-        def residuals(x, p):
-            r_u, ok = it.evaluate(x)      # loads of the step end (incl. boundary forces)
-            if not ok:
-                return None
-            solid.publish_iterate(x, dt)
-            elem = element_volume_gradients(x, self.mesh.cells)
-            if prm["assembly"] == "scikit-fem":
-                Gv = volume_coupling_matrix(self.mesh, x)
-            else:
-                Gv = volume_coupling_from(elem[0], self.mesh.cells, nn)
-            G = Gv - face_coupling_matrix(x, loaded, nn)
-            try:
-                A, b, fixed, p_fix, s = fluid.saturated_system(t, dt)
-            except RunError:   # e.g. a Gauss point inverted that the one-point
-                return None    # element does not see: an unusable iterate
-            p = np.where(fixed, p_fix, p)
-            fp = G @ p
-            r_u = r_u.ravel() - fp
-            r_T, W = self._tool_terms(x, p, tool_faces)
-            Ap = A @ p
-            r_p = np.where(fixed, 0.0, Ap + s - b)
-            su = (it.reference_force(r_u.reshape(-1, 3)) + float(np.linalg.norm(fp)))
-            sp_ = (float(np.linalg.norm(Ap[~fixed])) + float(np.linalg.norm(s[~fixed]))
-                   + float(np.linalg.norm(b[~fixed])))
-            ru = math.hypot(float(np.linalg.norm(r_u[free_u])), float(np.linalg.norm(r_T)))
-            eu = ru / (prm["rtol"] * su + prm["atol_force"])
-            ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
-            # the source derivative D is built only for a correction (_correction), not for
-            # line-search trials or the converged iterate
-            phi = np.asarray(reg.read("fiber_volume_content"), dtype=float)
-            return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
-                    "fixed": fixed,
-                    "p": p, "fp": fp, "eu": eu, "ep": ep, "merit": math.hypot(eu, ep),
-                    "r_T": r_T, "W": W,
-                    "rel": (ru / max(su, 1e-300),
-                            float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
-
-        cur = residuals(x, p)
+        cur = self._residuals(t, dt, x, p)
         if cur is None:
             return False, 0, "an element inverted at the first iterate (forming or flow)"
         p = cur["p"]
@@ -316,17 +196,18 @@ class MonolithicCoupling(_Coupled):
                             displacement_rel=None, relaxation=1.0,
                             converged=cur["eu"] <= 1 and cur["ep"] <= 1)
             if cur["eu"] <= 1.0 and cur["ep"] <= 1.0:
-                self._commit(t, dt, x, cur, fext)
+                self._commit(t, dt, x, cur)
                 return True, k, ""
             if k == prm["max_iterations"] or not math.isfinite(cur["merit"]):
                 break
-            dx, ds, dp = self._correction(it.tangent(x), cur, free_u, dt, x)
+            dx, ds, dp = self._correction(sk.tangent(x), cur, dt, x)
             s = 1.0
-            s_start = it.s.copy()
-            for _ in range(prm["line_search"] + 1):
+            travel = sk.tool_travel() if self.force_tools else None
+            for _ in range(prm["line_search"] + 1):     # backtracking on the merit
                 xt, pt = x + s * dx.reshape(-1, 3), p + s * dp
-                it.s = s_start + s * ds
-                trial = residuals(xt, pt)
+                if self.force_tools:
+                    sk.set_tool_travel(travel + s * ds)
+                trial = self._residuals(t, dt, xt, pt)
                 if trial is not None and trial["merit"] <= (1 - 1e-4 * s) * cur["merit"]:
                     break
                 s *= 0.5
@@ -337,33 +218,71 @@ class MonolithicCoupling(_Coupled):
         return False, prm["max_iterations"], (f"no convergence in "
                                               f"{prm['max_iterations']} Newton iterations")
 
-    def _correction(self, K, cur, free_u, dt, x):
-        """Solve the coupled Jacobian system for (Δx, Δp) on the free unknowns."""
+    def _residuals(self, t, dt, x, p):
+        """Both residuals at (x, p) and what the correction needs; None for an unusable
+        iterate (an inverted element in the skeleton or at a Gauss point of the flow)."""
         prm = self.params["newton"]
-        fu = np.flatnonzero(free_u)
+        sk, nn = self.skeleton, self.mesh.n_nodes
+        r_u, ok = sk.residual(x)          # loads of the step end (incl. boundary forces)
+        if not ok:
+            return None
+        sk.publish_iterate(x, dt)
+        elem = element_volume_gradients(x, self.mesh.cells)
+        if prm["assembly"] == "scikit-fem":
+            Gv = volume_coupling_matrix(self.mesh, x)
+        else:
+            Gv = volume_coupling_from(elem[0], self.mesh.cells, nn)
+        G = Gv - face_coupling_matrix(x, self.loaded, nn)
+        try:
+            A, b, fixed, p_fix, s = self.flow.saturated_system(t, dt)
+        except RunError:   # e.g. a Gauss point inverted that the one-point element misses
+            return None
+        p = np.where(fixed, p_fix, p)
+        fp = G @ p
+        r_u = np.asarray(r_u).ravel() - fp
+        r_T, W = self._tool_terms(x, p)
+        Ap = A @ p
+        r_p = np.where(fixed, 0.0, Ap + s - b)
+        free = sk.free_dofs
+        su = sk.reference_force(r_u.reshape(-1, 3)) + float(np.linalg.norm(fp))
+        sp_ = (float(np.linalg.norm(Ap[~fixed])) + float(np.linalg.norm(s[~fixed]))
+               + float(np.linalg.norm(b[~fixed])))
+        ru = math.hypot(float(np.linalg.norm(r_u[free])), float(np.linalg.norm(r_T)))
+        eu = ru / (prm["rtol"] * su + prm["atol_force"])
+        ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
+        # the source derivative D is built only for a correction, not for line-search
+        # trials or the converged iterate
+        phi = np.asarray(self.registry.read("fiber_volume_content"), dtype=float)
+        return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
+                "fixed": fixed, "free": free, "p": p, "fp": fp, "eu": eu, "ep": ep,
+                "merit": math.hypot(eu, ep), "r_T": r_T, "W": W,
+                "rel": (ru / max(su, 1e-300),
+                        float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
+
+    def _correction(self, K, cur, dt, x):
+        """Solve the coupled Jacobian system for (Δx, Δs, Δp) on the free unknowns."""
+        prm = self.params["newton"]
+        fu = np.flatnonzero(cur["free"])
         fp = np.flatnonzero(~cur["fixed"])
         Kff = K[fu][:, fu]
         G = cur["G"].tocsr()[fu][:, fp]
         D = source_jacobian(x, self.mesh.cells, cur["phi"],
-                            pore=self.fluid.params.get("source") != "volume_rate",
+                            pore=self.flow.source_is_pore_volume,
                             element_integrals=cur["elem"])
         Gt = D[fp][:, fu] / dt
         App = cur["A"].tocsr()[fp][:, fp]
         r_u = cur["r_u"][fu]
         nt = len(cur["r_T"])
         if nt:   # force-controlled tools: their travels join the skeleton unknowns
-            Kus, Ksu, Kss = self.solid.implicit.tool_blocks()
+            Kus, Ksu, Kss = self.skeleton.tool_blocks()
             Kff = sp.bmat([[Kff, Kus[fu]], [Ksu[:, fu], Kss]], format="csr")
             G = sp.vstack([G, -cur["W"][:, fp]]).tocsr()
             Gt = sp.hstack([Gt, sp.csr_matrix((len(fp), nt))]).tocsr()
             r_u = np.concatenate([r_u, cur["r_T"]])
         J = sp.bmat([[Kff, -G], [Gt, App]], format="csc")
         rhs = -np.concatenate([r_u, cur["r_p"][fp]])
-        n = J.shape[0]
-        if n <= prm["direct_max_dofs"]:
-            d = np.abs(J.diagonal())
-            J = (J + sp.diags(1e-13 * d.max() * np.ones(n))).tocsc()  # as the forming's
-            sol = _direct_solve(J, rhs)
+        if J.shape[0] <= prm["direct_max_dofs"]:
+            sol = static_pivot_solve(J, rhs)     # with the forming's relative shift 1e-13
         else:
             sol = self._block_gmres(Kff, G, Gt, App, J.tocsr(), rhs, x, fu, nt)
         dx = np.zeros(3 * self.mesh.n_nodes)
@@ -372,43 +291,33 @@ class MonolithicCoupling(_Coupled):
         dp[fp] = sol[len(fu) + nt:]
         return dx, sol[len(fu):len(fu) + nt], dp
 
-    def _tool_terms(self, x, p, tool_faces):
-        """Residuals of the force-controlled tools (contact + resin along n − F) and their
-        derivative W (k × n) with respect to p; the resin part −∮ p n da is also handed
-        to the integrator (``tool_fluid``) and published."""
-        it = self.solid.implicit
-        nn = self.mesh.n_nodes
+    def _tool_terms(self, x, p):
+        """Residuals (k,) of the force-controlled tools (contact + resin along n − F) and
+        their derivative W (k × n) with respect to p; the resin part −∮ p n da is handed
+        to the skeleton (``set_tool_fluid_force``) and published."""
         if not self.force_tools:
             return np.zeros(0), None
-        fluid = np.zeros((len(tool_faces), 3))
+        nn = self.mesh.n_nodes
+        fluid = np.zeros((len(self.pressed), 3))
         rows = []
-        for T, faces in enumerate(tool_faces):
+        for T, faces in enumerate(self.pressed):
             F = face_coupling_matrix(x, faces, nn)
             fluid[T] = -(F @ p).reshape(-1, 3).sum(axis=0)
             if T in self.force_tools:
-                nrm = self.solid.tools_arr[1][T]
-                rows.append(-(F.T @ np.tile(nrm, nn)))
-        it.tool_fluid = fluid
+                rows.append(-(F.T @ np.tile(self.normals[T], nn)))
+        self.skeleton.set_tool_fluid_force(fluid)
         self.registry.publish("tool_fluid_force", fluid, "coupling")
-        return it.tool_residual(), sp.csr_matrix(np.array(rows))
+        return self.skeleton.tool_residual(), sp.csr_matrix(np.array(rows))
 
     def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu, nt=0):
         """GMRES with the block lower-triangular preconditioner
         [[K̂, 0], [Gᵀ/Δt, Ŝ]] (K̂, Ŝ one AMG V-cycle each, Ŝ ≈ A + Gᵀ diag(K)⁻¹ G/Δt)."""
-        import pyamg
-
-        from wcm_forming.implicit import rigid_modes
-
         prm = self.params["newton"]
         nu = Kff.shape[0]
         S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
-        with fixed_seed():      # reproducible hierarchies (wcm_core.reproducible)
-            B = np.vstack([rigid_modes(x)[fu], np.zeros((nt, 6))])
-            mk = pyamg.smoothed_aggregation_solver(Kff.tocsr(), B=B,
-                                                   symmetry="nonsymmetric", max_coarse=500,
-                                                   coarse_solver="splu")
-            ms = pyamg.smoothed_aggregation_solver(S, max_coarse=500, coarse_solver="splu")
-        Mk, Ms = mk.aspreconditioner(), ms.aspreconditioner()
+        B = np.vstack([rigid_modes(x)[fu], np.zeros((nt, 6))])
+        Mk = smoothed_aggregation(Kff.tocsr(), B=B, symmetry="nonsymmetric").aspreconditioner()
+        Ms = smoothed_aggregation(S).aspreconditioner()
 
         def apply(r):
             yu = Mk @ r[:nu]
@@ -421,8 +330,8 @@ class MonolithicCoupling(_Coupled):
         def cb(_):
             count[0] += 1
 
-        sol, info = spla.gmres(J, rhs, M=M, rtol=prm["krylov_rtol"], restart=100,
-                               maxiter=20, callback=cb, callback_type="pr_norm")
+        sol, _ = spla.gmres(J, rhs, M=M, rtol=prm["krylov_rtol"], restart=100,
+                            maxiter=20, callback=cb, callback_type="pr_norm")
         rel = float(np.linalg.norm(J @ sol - rhs)) / max(float(np.linalg.norm(rhs)), 1e-300)
         if not rel <= 10 * prm["krylov_rtol"]:
             raise RunError(f"monolithic coupling: block-preconditioned GMRES stopped at "
@@ -431,27 +340,21 @@ class MonolithicCoupling(_Coupled):
         self.stats["krylov_iterations"] = self.stats.get("krylov_iterations", 0) + count[0]
         return sol
 
-    def _commit(self, t, dt, x, cur, fext):
+    def _commit(self, t, dt, x, cur):
         """Accept the converged iterate: skeleton state, then the flow's own step."""
-        solid, fluid, reg = self.solid, self.fluid, self.registry
-        it = solid.implicit
-        it.fload = it.fload + cur["fp"].reshape(-1, 3)   # the load the skeleton carried
-        it.accept(x)
+        reg = self.registry
         k = len(self.last_residuals) - 1
-        it.stats["newton_iterations"] += k
-        it.stats["max_iterations"] = max(it.stats["max_iterations"], k)
-        it.step_stats = {"newton_iterations": k, "load_steps": 1, "cutbacks": 0,
-                         "residual": float(np.linalg.norm(cur["r_u"][it.free]))}
-        solid.finish_implicit_step(t, dt)
+        self.skeleton.accept_coupled_step(
+            t, dt, x, cur["fp"].reshape(-1, 3), k,
+            float(np.linalg.norm(cur["r_u"][cur["free"]])))
         reg.publish("external_force", cur["fp"].reshape(-1, 3), "coupling")
-        fluid.advance(t, dt)
+        self.flow.advance(t, dt)
         pf = np.asarray(reg.read("pressure"))
         p = cur["p"]
         mismatch = float(np.abs(pf - p).max()) / max(float(np.abs(p).max()), 1e-300)
         self.stats["flow_mismatch"] = max(self.stats["flow_mismatch"], mismatch)
-        self._last = {"iterations": len(self.last_residuals) - 1,
-                      "residual_skeleton": cur["rel"][0], "residual_resin": cur["rel"][1],
-                      "dt": dt}
+        self._last = {"iterations": k, "residual_skeleton": cur["rel"][0],
+                      "residual_resin": cur["rel"][1], "dt": dt}
 
     def diagnostics(self, row=None):
         return {**self._last, **self.tool_forces(row or {})}
@@ -474,5 +377,4 @@ class MonolithicCoupling(_Coupled):
         self.log.close()
 
 
-__all__ = ["MonolithicCoupling", "element_volume_gradients", "face_coupling_matrix",
-           "source_jacobian", "volume_coupling_from", "volume_coupling_matrix"]
+__all__ = ["MonolithicCoupling"]

@@ -1,14 +1,12 @@
-"""Coupling schemes between the skeleton (forming) and the resin (flow).
+"""The ``strong`` scheme: two-way coupling by sub-iterations of the split.
 
-Which side is which is read from the registry: the skeleton is the owner of
-``coordinates``, the resin the owner of ``pressure``. Forming and flow never see each
-other; this module decides what crosses (DESIGN §2.4, §3.3):
-
-- ``weak``: skeleton step, then the flow on the new geometry; no force back.
-- ``strong``: per coupling step, sub-iterate skeleton ↔ flow until the pressure change is
-  below tolerance; the pressure acts on the skeleton as the nodal force
-  f = ∫ Bᵀ p m dv (:mod:`wcm_coupling.fluid_force`), published as ``external_force``.
-  Sub-iterations restore both submodels to the start of the step (snapshot/restore).
+Per coupling step, sub-iterate skeleton ↔ flow until the pressure change is below
+tolerance: the pressure acts on the skeleton as the nodal force f = ∫ Bᵀ p m dv
+(:meth:`~wcm_coupling.base.TwoWayCoupling.fluid_force`), published as
+``external_force``, and an accelerator (:mod:`wcm_coupling.accelerators`) proposes the
+next pressure. Sub-iterations restore both submodels to the start of the step
+(snapshot/restore). Optional: fixed-stress stabilisation of the split, an adaptive
+coupling step with cut-back.
 
 Residual normalisation (logged in coupling.csv): r_abs = |p̃ − p|₂ / √n (an RMS
 pressure change, MPa); r_rel = |p̃ − p|₂ / max(|p̃|₂, √n · atol); convergence when
@@ -22,173 +20,17 @@ import warnings
 
 import numpy as np
 
-from wcm_core import hexgeom
-from wcm_core.driver import CouplingScheme
 from wcm_core.errors import RunError, SceneError
 from wcm_core.plugins import coupling_schemes
 from wcm_core.schema import Bool, Choice, Float, Int, Named, Regions, Section
 
 from .accelerators import relaxations
-from .fluid_force import face_pressure_force, force_split, nodal_fluid_force
+from .base import TwoWayCoupling
 from .log import CouplingLog
-
-_DN0 = hexgeom.shape_gradients(np.zeros(3))   # dN/dξ at the element centre (8, 3)
-
-
-def _owner(registry, field):
-    return registry.spec(field).owner if registry.has(field) else None
-
-
-class _Coupled(CouplingScheme):
-    """Shared set-up of weak and strong: find the skeleton and the resin submodels."""
-
-    def setup(self):
-        by = {m.section: m for m in self.submodels}
-        solid, fluid = _owner(self.registry, "coordinates"), _owner(self.registry, "pressure")
-        name = self.params["scheme"]
-        if solid not in by or fluid not in by:
-            raise SceneError([("coupling.scheme", f"'{name}' couples a skeleton and a flow "
-                               f"submodel; active: {', '.join(by) or 'none'}")])
-        self.solid, self.fluid = by[solid], by[fluid]
-        self.others = [m for m in self.submodels if m not in (self.solid, self.fluid)]
-        # faces each tool presses on: the fluid part of its reaction is ∮ p n da there
-        self.tool_faces = {t["name"]: self.mesh.region_faces(t["side"] or t["region"])
-                           for t in (self.solid.scene.get("tools") or [])}
-        reg = self.registry
-        reg.declare("fluid_force_buoyancy", "element", (3,), "N/mm^3", "coupling",
-                    "Buoyancy share −φ∇p of the fluid force density (output only)")
-        reg.declare("fluid_force_drag", "element", (3,), "N/mm^3", "coupling",
-                    "Drag share −(1−φ)∇p of the fluid force density (output only)")
-        self._publish_split()
-
-    def setup_two_way(self):
-        """Fields a two-way scheme publishes: the fluid force on the skeleton and, when
-        switched on, the pressure stabilisation tensor; the immersed faces."""
-        faces = [self.mesh.region_faces(r) for r in self.params["immersed"]]
-        self.immersed = np.concatenate(faces) if faces else None
-        reg = self.registry
-        reg.declare("external_force", "node", (3,), "N", "coupling",
-                    "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
-        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
-        if self.params["pressure_stabilisation"] > 0:
-            if not reg.has("tangent_modulus"):
-                raise SceneError([("coupling.pressure_stabilisation", "the skeleton "
-                                   "submodel publishes no 'tangent_modulus' field")])
-            reg.declare("pressure_stabilisation", "element", (3, 3), "mm^2/MPa", "coupling",
-                        "Stabilisation tensor τ of the flow balance (undrained limit)")
-            reg.publish("pressure_stabilisation", np.zeros((self.mesh.n_elements, 3, 3)),
-                        "coupling")
-
-    def setup_force_controlled_tools(self, supported):
-        """Two-way schemes: the resin presses on the tools directly, so a force-controlled
-        tool must balance its press force with contact *and* resin force. The implicit
-        integrator takes the resin's part from the field ``tool_fluid_force``; a scheme
-        that provides it passes ``supported`` True (monolithic). Elsewhere the tool would
-        be silently wrong (explicit: it does not read the field) or have no equilibrium
-        on a sub-iteration whose pressure lifts it off (strong + implicit: the Terzaghi
-        column loaded by a press failed on the second step), so it is refused."""
-        tools = self.solid.scene.get("tools") or []
-        self.force_tools = [i for i, t in enumerate(tools) if t.get("force") is not None]
-        if not self.force_tools:
-            return
-        if not supported or self.solid.params.get("integrator") != "implicit":
-            i = self.force_tools[0]
-            raise SceneError([(f"tools[{i}].force", f"coupling scheme "
-                               f"'{self.params['scheme']}': a force-controlled tool must "
-                               "balance the resin pressure on its face; use "
-                               "coupling.scheme = \"monolithic\" with forming.integrator = "
-                               "\"implicit\", or prescribe the tool's velocity or "
-                               "displacement")])
-        self.registry.declare("tool_fluid_force", "global", (len(tools), 3), "N", "coupling",
-                              "Resin part of the force each tool exerts on the stack, "
-                              "−∮ p n da over the faces it presses on")
-        self.registry.publish("tool_fluid_force", np.zeros((len(tools), 3)), "coupling")
-
-    def tool_fluid_forces(self, x, p):
-        """(n_tools, 3): −∮ p n da over the faces each tool presses on (n outward)."""
-        return np.array([-face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
-                         for faces in self.contact_faces().values()]).reshape(-1, 3)
-
-    def contact_faces(self):
-        """Per tool, the faces it presses on: all of its side, or (when the skeleton
-        publishes contact_pressure) those whose four nodes touch."""
-        contact = self.registry.get("contact_pressure")
-        if contact is None:
-            return dict(self.tool_faces)
-        c = np.asarray(contact) > 0.0
-        return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
-
-    def loaded_faces(self):
-        """Faces where the resin presses on something outside the skeleton: the tool
-        faces in contact and the immersed faces (None when there are none)."""
-        faces = [f for f in self.contact_faces().values() if len(f)]
-        if getattr(self, "immersed", None) is not None:
-            faces.append(self.immersed)
-        return np.concatenate(faces) if faces else None
-
-    def tool_forces(self, effective):
-        """History columns: effective, fluid and total reaction of each tool (N).
-
-        Same convention as the forming's ``NAME.force_*``: the force the tool exerts on
-        the stack. The resin presses on the tool directly, so its part is −∮ p n da over
-        the faces the tool presses on (n outward from the stack); the effective part is
-        the skeleton's contact force (``forming.NAME.force_*``, passed in ``effective``
-        from the history row the driver already collected); the total is their sum.
-        """
-        reg = self.registry
-        p, x = reg.get("pressure"), reg.get("coordinates")
-        if p is None or x is None or not self.tool_faces:
-            return {}
-        out = {}
-        for name, f in zip(self.contact_faces(), self.tool_fluid_forces(x, p)):
-            for i, c in enumerate("xyz"):
-                out[f"{name}.fluid_force_{c}"] = float(f[i])
-                eff = effective.get(f"{self.solid.section}.{name}.force_{c}")
-                if eff is not None:
-                    out[f"{name}.total_force_{c}"] = float(eff) + float(f[i])
-        return out
-
-    def diagnostics(self, row=None):
-        return self.tool_forces(row or {})
-
-    def _publish_stabilisation(self, factor):
-        """τ_e = factor J Jᵀ / M_e (mm²/MPa): J = dx/dξ at the element centre, so τ holds
-        (h_i/2)² = h_i²/4 along each element axis i; M_e the softest current tangent."""
-        reg = self.registry
-        x = np.asarray(reg.read("coordinates"))[self.mesh.cells]
-        J = np.einsum("mai,aj->mij", x, _DN0)
-        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
-        reg.publish("pressure_stabilisation",
-                    factor * np.einsum("mij,mkj->mik", J, J) / k[:, None, None], "coupling")
-
-    def _publish_split(self):
-        reg = self.registry
-        x = reg.get("coordinates")
-        p = reg.get("pressure")
-        phi = reg.get("fiber_volume_content", reg.read("initial_fiber_volume_content"))
-        if x is None or p is None:
-            z = np.zeros((self.mesh.n_elements, 3))
-            b, d = z, z
-        else:
-            b, d = force_split(np.asarray(x), self.mesh.cells, np.asarray(p), phi)
-        reg.publish("fluid_force_buoyancy", b, "coupling")
-        reg.publish("fluid_force_drag", d, "coupling")
-
-
-@coupling_schemes.register("weak")
-class WeakCoupling(_Coupled):
-    """Deformation → pressure only: skeleton step, then flow on the new geometry."""
-
-    def advance(self, t, dt):
-        self.solid.advance(t, dt)
-        self.fluid.advance(t, dt)
-        for m in self.others:
-            m.advance(t, dt)
-        self._publish_split()
 
 
 @coupling_schemes.register("strong")
-class StrongCoupling(_Coupled):
+class StrongCoupling(TwoWayCoupling):
     """Two-way Terzaghi coupling with sub-iterations and an accelerator."""
 
     parameters = Section({
@@ -272,31 +114,20 @@ class StrongCoupling(_Coupled):
         self.dt_next = self.params["step"]["initial"]
         self._fill_prev = None
 
-    def _force(self, p, x=None):
-        """f_a = ∫ p ∇N_a dv − ∮ N_a p n da over immersed faces and tool contact faces.
-
-        On a tool face the resin presses on the tool itself, so the penalty contact of the
-        skeleton carries only the effective stress (its stiffness is scaled to the drained
-        skeleton; carrying the undrained load through it would let the tool penetrate).
-        """
-        if x is None:
-            x = np.asarray(self.registry.read("coordinates"))
-        return nodal_fluid_force(x, self.mesh.cells, p, self.loaded_faces())
-
     def advance(self, t, dt):
         """One coupling step; with an adaptive step, cut back and retry on failure."""
-        states = (self.solid.snapshot(), self.fluid.snapshot())
+        states = (self.skeleton.snapshot(), self.flow.snapshot())
         acc_state = self.acc.snapshot()
         p_start = np.array(self.registry.read("pressure"))
         step = self.params["step"]
         self.step_index += 1
         while True:
             ok, k, history, why = self._iterate(t, dt, states)
-            if ok or not step["adaptive"] or dt * step["cutback"] < self._dt_min():
+            if ok or not step["adaptive"] or dt * step["cutback"] < step["min"]:
                 break
             self.stats["cutbacks"] += 1
-            self.solid.restore(states[0])
-            self.fluid.restore(states[1])
+            self.skeleton.restore(states[0])
+            self.flow.restore(states[1])
             self.acc.restore(acc_state)
             dt *= step["cutback"]
         for m in self.others:
@@ -313,11 +144,8 @@ class StrongCoupling(_Coupled):
                                f"no convergence in {k} sub-iterations")
         if step["adaptive"]:
             self._next_step(dt, k, p_start)
-        self._publish_split()
+        self.publish_split()
         return dt
-
-    def _dt_min(self):
-        return self.params["step"]["min"]
 
     def _next_step(self, dt, k, p_start):
         """Coupling-step control on sub-iterations, pressure change and front progress."""
@@ -371,19 +199,19 @@ class StrongCoupling(_Coupled):
         history = []
         for k in range(1, sub["max"] + 1):
             if k > 1:
-                self.solid.restore(states[0])
-                self.fluid.restore(states[1])
+                self.skeleton.restore(states[0])
+                self.flow.restore(states[1])
             # on the geometry of the latest iterate (the step start for the first): at
             # convergence the force acts on the step-end geometry, as in the monolithic
             # scheme (on the step start it left an O(Δx) splitting error)
-            reg.publish("external_force", self._force(p, x_iter), "coupling")
+            reg.publish("external_force", self.fluid_force(p, x_iter), "coupling")
             if sub["fixed_stress"] is not None:
                 self._publish_fixed_stress(p, sub["fixed_stress"])
             if self.params["pressure_stabilisation"] > 0:
-                self._publish_stabilisation(self.params["pressure_stabilisation"])
+                self.publish_stabilisation(self.params["pressure_stabilisation"])
             try:
-                self.solid.advance(t, dt)
-                self.fluid.advance(t, dt)
+                self.skeleton.advance(t, dt)
+                self.flow.advance(t, dt)
             except RunError as exc:
                 # an iterate far from the solution may be unphysical (inverted elements,
                 # resin drawn out of a vent): a symptom of divergence, reported as such
@@ -455,4 +283,4 @@ class StrongCoupling(_Coupled):
         self.log.close()
 
 
-__all__ = ["StrongCoupling", "WeakCoupling"]
+__all__ = ["StrongCoupling"]

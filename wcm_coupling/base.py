@@ -1,0 +1,326 @@
+"""The common ground of the coupling schemes: which submodel is the skeleton and which the
+resin flow, where the resin presses on something outside the skeleton, and the fields
+and history columns every scheme publishes.
+
+- :class:`CoupledPair`: the skeleton (owner of the registry field ``coordinates``), the
+  flow (owner of ``pressure``) and the other active submodels.
+- :class:`TwoWayCoupling`: the public base class of ``weak``, ``strong`` and
+  ``monolithic``, and of a scheme a research code adds (docs/coupling.md, "Adding a
+  coupling scheme").
+
+What crosses between the two sides is decided here and in the schemes, never in forming
+or flow: the fields of the registry, the submodel methods ``advance``, ``snapshot`` and
+``restore``, and for the monolithic scheme the protocols of :mod:`wcm_core.protocols`.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Generic, NamedTuple, Protocol
+
+import numpy as np
+
+from wcm_core import hexgeom
+from wcm_core.driver import CouplingScheme
+from wcm_core.errors import SceneError
+from wcm_core.protocols import ImplicitSkeleton, SaturatedFlow, Skeleton
+
+from .fluid_force import face_pressure_force, force_split, nodal_fluid_force
+
+_DN0 = hexgeom.shape_gradients(np.zeros(3))   # dN/dξ at the element centre (8, 3)
+
+
+class CoupledPair(NamedTuple):
+    """The two sides of a coupling and everything else that runs with them.
+
+    Attributes
+    ----------
+    skeleton : Submodel
+        The owner of ``coordinates`` (forming, or a research code's own submodel).
+    flow : Submodel
+        The owner of ``pressure``.
+    others : list of Submodel
+        The remaining active submodels; a scheme advances them after the pair.
+    """
+
+    skeleton: Any
+    flow: Any
+    others: list
+
+    @classmethod
+    def find(cls, submodels, registry, scheme):
+        """Look the pair up by the owners of ``coordinates`` and ``pressure``.
+
+        Parameters
+        ----------
+        submodels : list of Submodel
+            The active submodels in run order.
+        registry : wcm_core.registry.FieldRegistry
+        scheme : str
+            The scheme's name, for the error message.
+
+        Raises
+        ------
+        SceneError
+            (``coupling.scheme``) when one of the two sides is not active.
+        """
+        by = {m.section: m for m in submodels}
+
+        def owner(field):
+            return registry.spec(field).owner if registry.has(field) else None
+
+        solid, fluid = owner("coordinates"), owner("pressure")
+        if solid not in by or fluid not in by:
+            raise SceneError([("coupling.scheme", f"'{scheme}' couples a skeleton and a flow "
+                               f"submodel; active: {', '.join(by) or 'none'}")])
+        skeleton, flow = by[solid], by[fluid]
+        return cls(skeleton, flow, [m for m in submodels if m not in (skeleton, flow)])
+
+
+def missing_members(obj, protocol):
+    """Names of ``protocol`` (a :class:`typing.Protocol`) that ``obj`` does not have."""
+    names = []
+    for klass in reversed(protocol.__mro__):        # the base protocols' members first
+        if klass in (Protocol, Generic, object):
+            continue
+        for name in (*vars(klass).get("__annotations__", {}), *vars(klass)):
+            if not name.startswith("_") and name not in names:
+                names.append(name)
+    return [n for n in names if not hasattr(obj, n)]
+
+
+class TwoWayCoupling(CouplingScheme):
+    """Base class of the schemes between a skeleton and a resin flow.
+
+    After :meth:`setup` the scheme knows ``skeleton``, ``flow`` and ``others``
+    (:class:`CoupledPair`), the faces each tool presses on, and publishes the output
+    fields ``fluid_force_buoyancy`` and ``fluid_force_drag``.
+
+    A subclass registers itself with ``wcm_core.plugins.coupling_schemes.register(name)``
+    and implements
+
+    - ``parameters``: a :class:`wcm_core.schema.Section` of its ``[coupling]`` keys
+      (``scheme`` is added by the core);
+    - ``setup()``: call ``super().setup()`` first; a scheme that sends the resin's force
+      back to the skeleton calls :meth:`setup_two_way` (declares ``external_force``) and
+      :meth:`setup_force_controlled_tools`;
+    - ``advance(t, dt)``: advance ``skeleton`` and ``flow`` (in any order, as often as
+      it likes, going back with their ``snapshot``/``restore``), then every submodel of
+      ``others``, then call :meth:`publish_split`; return the step taken (None: dt).
+
+    and may override ``max_time_step``, ``diagnostics``, ``summary``, ``snapshot``,
+    ``restore`` and ``close`` of :class:`wcm_core.driver.CouplingScheme`. The helpers
+    :meth:`fluid_force`, :meth:`publish_stabilisation` and :meth:`tool_fluid_forces`
+    compute what crosses.
+
+    Attributes
+    ----------
+    skeleton, flow : Submodel
+        The two sides (:class:`CoupledPair`).
+    others : list of Submodel
+    tool_faces : dict of str to ndarray (k, 4)
+        Per tool, the boundary faces of its side or region.
+    immersed : ndarray (k, 4) or None
+        Faces around which the stack is immersed in resin (after :meth:`setup_two_way`).
+    force_tools : list of int
+        Indices of the force-controlled tools (after :meth:`setup_force_controlled_tools`).
+    """
+
+    def setup(self):
+        """Find the pair and the tool faces; declare and publish the fluid-force split."""
+        pair = CoupledPair.find(self.submodels, self.registry, self.params["scheme"])
+        self.skeleton, self.flow, self.others = pair
+        # faces each tool presses on: the fluid part of its reaction is ∮ p n da there
+        self.tool_faces = {t["name"]: self.mesh.region_faces(t["side"] or t["region"])
+                           for t in self.tools()}
+        self.immersed = None
+        self.force_tools = []
+        reg = self.registry
+        reg.declare("fluid_force_buoyancy", "element", (3,), "N/mm^3", "coupling",
+                    "Buoyancy share −φ∇p of the fluid force density (output only)")
+        reg.declare("fluid_force_drag", "element", (3,), "N/mm^3", "coupling",
+                    "Drag share −(1−φ)∇p of the fluid force density (output only)")
+        self.publish_split()
+
+    def tools(self):
+        """The scene's ``tools`` tables (the skeleton's scene data; [] without tools)."""
+        return self.skeleton.scene.get("tools") or []
+
+    # -- capabilities -------------------------------------------------------------------
+    def require_implicit_skeleton(self, why):
+        """Refuse a skeleton that cannot be solved in a Newton system of the coupling.
+
+        Raises
+        ------
+        SceneError
+            (``coupling.scheme``) naming ``SECTION.integrator`` when the skeleton runs
+            explicitly, or the members of :class:`wcm_core.protocols.ImplicitSkeleton`
+            it lacks.
+        """
+        sk, name = self.skeleton, self.params["scheme"]
+        if isinstance(sk, Skeleton) and sk.integrator != "implicit":
+            raise SceneError([("coupling.scheme", f"\"{name}\" needs {sk.section}.integrator "
+                               f"= \"implicit\" ({why})")])
+        if not isinstance(sk, ImplicitSkeleton):
+            missing = ", ".join(missing_members(sk, ImplicitSkeleton))
+            raise SceneError([("coupling.scheme", f"\"{name}\": the skeleton submodel "
+                               f"'{sk.section}' does not implement "
+                               f"wcm_core.protocols.ImplicitSkeleton (missing: {missing})")])
+
+    def require_saturated_flow(self):
+        """Refuse a flow without :class:`wcm_core.protocols.SaturatedFlow`.
+
+        Raises
+        ------
+        SceneError
+            (``coupling.scheme``) naming the missing members.
+        """
+        if not isinstance(self.flow, SaturatedFlow):
+            missing = ", ".join(missing_members(self.flow, SaturatedFlow))
+            raise SceneError([("coupling.scheme", f"\"{self.params['scheme']}\": the flow "
+                               f"submodel '{self.flow.section}' does not implement "
+                               f"wcm_core.protocols.SaturatedFlow (missing: {missing})")])
+
+    # -- set-up of schemes that send a force back ----------------------------------------
+    def setup_two_way(self):
+        """Declare and publish what a two-way scheme sends back: the nodal fluid force
+        ``external_force`` and, when ``pressure_stabilisation`` > 0, the stabilisation
+        tensor of the flow; collect the ``immersed`` faces."""
+        faces = [self.mesh.region_faces(r) for r in self.params["immersed"]]
+        self.immersed = np.concatenate(faces) if faces else None
+        reg = self.registry
+        reg.declare("external_force", "node", (3,), "N", "coupling",
+                    "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
+        reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
+        if self.params["pressure_stabilisation"] > 0:
+            if not reg.has("tangent_modulus"):
+                raise SceneError([("coupling.pressure_stabilisation", "the skeleton "
+                                   "submodel publishes no 'tangent_modulus' field")])
+            reg.declare("pressure_stabilisation", "element", (3, 3), "mm^2/MPa", "coupling",
+                        "Stabilisation tensor τ of the flow balance (undrained limit)")
+            reg.publish("pressure_stabilisation", np.zeros((self.mesh.n_elements, 3, 3)),
+                        "coupling")
+
+    def setup_force_controlled_tools(self, supported):
+        """Refuse or prepare force-controlled tools.
+
+        The resin presses on the tools directly, so a force-controlled tool must balance
+        its press force with contact *and* resin force. An implicit skeleton takes the
+        resin's part from :meth:`~wcm_core.protocols.ImplicitSkeleton.set_tool_fluid_force`;
+        a scheme that provides it passes ``supported`` True (monolithic). Elsewhere the
+        tool would be silently wrong (explicit: it does not see the resin's force) or have
+        no equilibrium on a sub-iteration whose pressure lifts it off (strong + implicit:
+        the Terzaghi column loaded by a press failed on the second step), so it is refused
+        with an error naming ``tools[i].force``.
+        """
+        tools = self.tools()
+        self.force_tools = [i for i, t in enumerate(tools) if t.get("force") is not None]
+        if not self.force_tools:
+            return
+        sk = self.skeleton
+        implicit = isinstance(sk, Skeleton) and sk.integrator == "implicit"
+        if not supported or not implicit:
+            i = self.force_tools[0]
+            raise SceneError([(f"tools[{i}].force", f"coupling scheme "
+                               f"'{self.params['scheme']}': a force-controlled tool must "
+                               "balance the resin pressure on its face; use "
+                               "coupling.scheme = \"monolithic\" with forming.integrator = "
+                               "\"implicit\", or prescribe the tool's velocity or "
+                               "displacement")])
+        self.registry.declare("tool_fluid_force", "global", (len(tools), 3), "N", "coupling",
+                              "Resin part of the force each tool exerts on the stack, "
+                              "−∮ p n da over the faces it presses on")
+        self.registry.publish("tool_fluid_force", np.zeros((len(tools), 3)), "coupling")
+
+    # -- what crosses --------------------------------------------------------------------
+    def fluid_force(self, p, x=None):
+        """f_a = ∫ p ∇N_a dv − ∮ N_a p n da over the :meth:`loaded_faces` (n, 3), N.
+
+        On a tool face the resin presses on the tool itself, so the penalty contact of
+        the skeleton carries only the effective stress (its stiffness is scaled to the
+        drained skeleton; carrying the undrained load through it would let the tool
+        penetrate). ``x`` defaults to the registry's ``coordinates``.
+        """
+        if x is None:
+            x = np.asarray(self.registry.read("coordinates"))
+        return nodal_fluid_force(x, self.mesh.cells, p, self.loaded_faces())
+
+    def tool_fluid_forces(self, x, p):
+        """(n_tools, 3): −∮ p n da over the faces each tool presses on (n outward)."""
+        return np.array([-face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
+                         for faces in self.contact_faces().values()]).reshape(-1, 3)
+
+    def contact_faces(self):
+        """Per tool, the faces it presses on: all of its side, or (when the skeleton
+        publishes ``contact_pressure``) those whose four nodes touch."""
+        contact = self.registry.get("contact_pressure")
+        if contact is None:
+            return dict(self.tool_faces)
+        c = np.asarray(contact) > 0.0
+        return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
+
+    def loaded_faces(self):
+        """Faces where the resin presses on something outside the skeleton: the tool
+        faces in contact and the immersed faces (None when there are none)."""
+        faces = [f for f in self.contact_faces().values() if len(f)]
+        if self.immersed is not None:
+            faces.append(self.immersed)
+        return np.concatenate(faces) if faces else None
+
+    def publish_stabilisation(self, factor):
+        """Publish τ_e = factor J Jᵀ / M_e (mm²/MPa) on the current geometry.
+
+        J = dx/dξ at the element centre, so τ holds (h_i/2)² = h_i²/4 along each element
+        axis i; M_e is the softest current tangent (``tangent_modulus``). The pressure
+        stabilisation of Aguilar, Gaspar, Lisbona and Rodrigo (2008), "Numerical
+        stabilization of Biot's consolidation model by a perturbation on the flow
+        equation".
+        """
+        reg = self.registry
+        x = np.asarray(reg.read("coordinates"))[self.mesh.cells]
+        J = np.einsum("mai,aj->mij", x, _DN0)
+        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
+        reg.publish("pressure_stabilisation",
+                    factor * np.einsum("mij,mkj->mik", J, J) / k[:, None, None], "coupling")
+
+    def publish_split(self):
+        """Publish the buoyancy and drag shares of the fluid force density (output)."""
+        reg = self.registry
+        x = reg.get("coordinates")
+        p = reg.get("pressure")
+        phi = reg.get("fiber_volume_content", reg.read("initial_fiber_volume_content"))
+        if x is None or p is None:
+            z = np.zeros((self.mesh.n_elements, 3))
+            b, d = z, z
+        else:
+            b, d = force_split(np.asarray(x), self.mesh.cells, np.asarray(p), phi)
+        reg.publish("fluid_force_buoyancy", b, "coupling")
+        reg.publish("fluid_force_drag", d, "coupling")
+
+    # -- history ---------------------------------------------------------------------------
+    def tool_forces(self, effective):
+        """History columns: effective, fluid and total reaction of each tool (N).
+
+        Same convention as the skeleton's ``SECTION.NAME.force_*``: the force the tool
+        exerts on the stack. The resin presses on the tool directly, so its part is
+        −∮ p n da over the faces the tool presses on (n outward from the stack); the
+        effective part is the skeleton's contact force (passed in ``effective``, the
+        history row the driver already collected); the total is their sum.
+        """
+        reg = self.registry
+        p, x = reg.get("pressure"), reg.get("coordinates")
+        if p is None or x is None or not self.tool_faces:
+            return {}
+        out = {}
+        for name, f in zip(self.contact_faces(), self.tool_fluid_forces(x, p)):
+            for i, c in enumerate("xyz"):
+                out[f"{name}.fluid_force_{c}"] = float(f[i])
+                eff = effective.get(f"{self.skeleton.section}.{name}.force_{c}")
+                if eff is not None:
+                    out[f"{name}.total_force_{c}"] = float(eff) + float(f[i])
+        return out
+
+    def diagnostics(self, row=None):
+        return self.tool_forces(row or {})
+
+
+__all__ = ["CoupledPair", "TwoWayCoupling", "missing_members"]

@@ -1,0 +1,27 @@
+"""The ``weak`` scheme: deformation → pressure only.
+
+Per coupling step the skeleton advances, then the flow on the new geometry (it reads
+coordinates, fiber volume content and frames from the registry); nothing goes back to
+the skeleton, so the stack does not consolidate.
+"""
+
+from __future__ import annotations
+
+from wcm_core.plugins import coupling_schemes
+
+from .base import TwoWayCoupling
+
+
+@coupling_schemes.register("weak")
+class WeakCoupling(TwoWayCoupling):
+    """Skeleton step, then flow on the new geometry; no force back."""
+
+    def advance(self, t, dt):
+        self.skeleton.advance(t, dt)
+        self.flow.advance(t, dt)
+        for m in self.others:
+            m.advance(t, dt)
+        self.publish_split()
+
+
+__all__ = ["WeakCoupling"]
