@@ -1,11 +1,15 @@
 """A research code replaces the skeleton: the monolithic scheme with the stand-in column
 of tests/standin_skeleton.py (written outside the package, implementing
-wcm_core.protocols.ImplicitSkeleton) and the real Darcy flow, on the Terzaghi column.
+wcm_core.protocols.ImplicitSkeleton) and the real Darcy flow, on the Terzaghi column;
+and a research code adds a coupling scheme (tests/standin_scheme.py, a subclass of
+wcm_coupling.TwoWayCoupling) that converges to the monolithic answer.
 
 Reference: tests/refs/terzaghi.json (Fourier series of Terzaghi's consolidation).
 """
 
+import numpy as np
 import pytest
+import standin_scheme  # noqa: F401  (registers coupling.scheme = "picard")
 import standin_skeleton  # noqa: F401  (registers [column] and [bare_column])
 
 from wcm_core import SceneError, Simulation
@@ -58,3 +62,26 @@ def test_a_skeleton_without_the_protocol_is_refused():
         Simulation(column_scene("bare_column", end=0.05))
     print(err.value)
     assert err.value.keys == ["coupling.scheme"]
+
+
+def pressures(scene):
+    """Pressure after every step and the summary."""
+    sim = Simulation(scene)
+    out = []
+    while not sim.done:
+        sim.step()
+        out.append(np.array(sim.registry.read("pressure")))
+    return np.array(out), sim.finish().summary
+
+
+@pytest.mark.slow
+def test_a_scheme_added_from_outside_converges_to_the_monolithic_answer():
+    picard = column_scene(end=0.5)
+    picard["coupling"] = {"scheme": "picard", "tolerance": 1e-12}
+    p, s = pressures(picard)
+    pm, sm = pressures(column_scene(end=0.5))
+    err = float(np.abs(p - pm).max()) / P0
+    print(f"picard: {s['coupling']['mean_iterations']:.1f} sub-iterations per step, "
+          f"max |p - p_monolithic| / p0 = {err:.2e}")
+    assert s["coupling"]["steps"] == sm["coupling"]["steps"] == 10
+    assert err < 1e-7           # measured 9e-9 over 2 s at an RMS tolerance of 1e-12 MPa
