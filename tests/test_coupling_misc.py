@@ -65,6 +65,7 @@ def test_divergence_can_be_allowed_and_is_flagged():
     assert c["continued_after_divergence"] and c["unconverged_steps"] == 2
 
 
+@pytest.mark.slow
 def test_adaptive_step_grows_when_sub_iterations_are_few():
     scene = terzaghi_scene("iqn-ils", end=1.0, dt=0.2, fixed_stress=0.5)
     scene["coupling"]["step"] = {"adaptive": True, "initial": 0.01, "target_iterations": 6}

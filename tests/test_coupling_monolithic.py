@@ -29,6 +29,9 @@ from wcm_coupling.fluid_force import nodal_fluid_force
 from wcm_flow.assembly import DarcyPattern
 
 P0 = 0.002          # Terzaghi load (MPa), as terzaghi_scene's default
+# measured (nz = 10, Δt = 0.05 s, boundary force and press alike): pressure 1.45 / 0.25 %
+# of p0, settlement +0.24 / +0.12 % at T_v = 0.05 / 0.2; bounds about twice that
+BOUND = {0.05: (0.02, 0.005), 0.2: (0.005, 0.003)}
 
 
 # -- building blocks ----------------------------------------------------------------------
@@ -116,14 +119,15 @@ def terzaghi_monolithic(end, **newton):
     return s
 
 
+@pytest.mark.slow
 def test_monolithic_terzaghi_matches_the_series():
     out, res = run_terzaghi(terzaghi_monolithic(2.0), tv=(0.05, 0.2))
     assert set(out) == {0.05, 0.2}
     for T, (perr, s, U) in out.items():
         print(f"T_v = {T}: max |p - p_ref|/p0 = {perr:.4f}, settlement {s:.4f} vs {U:.4f} "
               f"({(s - U) / U:+.4f})")
-        assert perr < 0.02, (T, perr)
-        assert abs(s - U) / U < 0.02, (T, s, U)
+        assert perr < BOUND[T][0], (T, perr)
+        assert abs(s - U) / U < BOUND[T][1], (T, s, U)
     c = res.summary["coupling"]
     print("monolithic Terzaghi:", {k: c[k] for k in ("steps", "mean_iterations",
                                                       "max_iterations", "cutbacks",
@@ -178,6 +182,7 @@ def assert_converges(dp, factor, tightest):
     assert dp[-1] < tightest, dp
 
 
+@pytest.mark.slow
 def test_strong_converges_to_monolithic_on_terzaghi():
     def make(scheme, rtol):
         if scheme == "monolithic":
@@ -299,6 +304,7 @@ def press_column(scheme, integrator="implicit", end=2.0, p0=0.002):
     return scene
 
 
+@pytest.mark.slow
 def test_force_controlled_press_consolidates_as_the_series():
     p0 = 0.002
     r = ref("terzaghi")
@@ -326,8 +332,8 @@ def test_force_controlled_press_consolidates_as_the_series():
         fluid = float(np.asarray(sim.registry.read("tool_fluid_force"))[0] @ normal)
         print(f"T_v = {T}: max |p/p0 - ref| {np.abs(p - pref).max():.4f}, settlement {s:.4f} "
               f"(series {U[T]:.4f}), press: contact {contact:.3e} + resin {fluid:.3e} N")
-        assert np.abs(p - pref).max() < 0.02
-        assert s == pytest.approx(U[T], rel=0.02)
+        assert np.abs(p - pref).max() < BOUND[T][0]
+        assert s == pytest.approx(U[T], rel=BOUND[T][1])
         assert contact + fluid == pytest.approx(p0, rel=1e-8)   # the press's balance
         assert fluid > 0.5 * p0 if T == 0.05 else fluid > 0.0   # the resin carries most
     assert seen == {0.05, 0.2}

@@ -62,11 +62,16 @@ def test_without_pressure_stabilisation_the_undrained_pressure_checkerboards():
     assert np.max(np.abs(p[1:] - 1.0)) > 0.5
 
 
+@pytest.mark.slow
 def test_fixed_stress_makes_plain_relaxation_converge_on_terzaghi():
     out, res = run_terzaghi(terzaghi_scene("constant", omega=1.0, fixed_stress=1.0, end=2.0),
                             tv=(0.05, 0.2))
+    # the same discrete answer as IQN-ILS: measured 1.45 / 0.25 % of p0, settlement
+    # +0.23 / +0.12 % at T_v = 0.05 / 0.2; bounds about twice that
+    bound = {0.05: (0.02, 0.005), 0.2: (0.005, 0.003)}
     for T, (perr, s, U) in out.items():
-        assert perr < 0.02 and abs(s - U) / U < 0.02, (T, perr, s, U)
+        print(f"T_v = {T}: max |p - p_ref|/p0 = {perr:.4f}, settlement error {(s - U) / U:+.4f}")
+        assert perr < bound[T][0] and abs(s - U) / U < bound[T][1], (T, perr, s, U)
     c = res.summary["coupling"]
     assert c["unconverged_steps"] == 0
     print("constant + fixed stress: mean sub-iterations", c["mean_iterations"])

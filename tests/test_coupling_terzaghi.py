@@ -9,24 +9,30 @@ import pytest
 from wcm_core import RunError, Simulation
 from wcm_coupling.cases import run_terzaghi, terzaghi_scene
 
+# measured (nz = 10, Δt = 0.05 s): pressure 1.45 / 0.25 / 0.35 % of p0, settlement
+# +0.24 / +0.12 / +0.01 %; bounds about twice that (the error is the backward-Euler step's)
+BOUND = {0.05: (0.02, 0.005), 0.2: (0.005, 0.003), 0.5: (0.007, 0.0005)}
+
 
 @pytest.fixture(scope="module")
 def iqn():
     return run_terzaghi(terzaghi_scene("iqn-ils"))
 
 
+@pytest.mark.slow
 def test_strong_coupling_reproduces_terzaghi(iqn):
     out, res = iqn
     assert set(out) == {0.05, 0.2, 0.5}
     for T, (perr, s, U) in out.items():
         print(f"T_v = {T}: max |p - p_ref|/p0 = {perr:.4f}, settlement error {(s - U) / U:+.4f}")
-        assert perr < 0.02, (T, perr)                 # |p − p_ref| < 2 % of p0
-        assert abs(s - U) / U < 0.02, (T, s, U)        # settlement within 2 %
+        assert perr < BOUND[T][0], (T, perr)          # |p − p_ref| / p0
+        assert abs(s - U) / U < BOUND[T][1], (T, s, U)  # settlement
     c = res.summary["coupling"]
     assert c["unconverged_steps"] == 0 and c["steps"] == 100
     print("iqn-ils sub-iterations: mean", c["mean_iterations"], "max", c["max_iterations"])
 
 
+@pytest.mark.slow
 def test_accelerators_reach_the_same_answer(iqn):
     out_i, res_i = iqn
     out_a, res_a = run_terzaghi(terzaghi_scene("aitken", omega=0.1, end=2.0), tv=(0.05, 0.2))

@@ -1,4 +1,5 @@
-"""Viscous against dry compaction of the same stack (DESIGN §6, issue 5).
+"""Viscous against dry compaction of the same stack: the reaction of a wet stack is the
+dry (effective) reaction plus the resin's force on the tools.
 
 A 40 × 2 × 2 mm UD-NCF stack at φ0 = 0.42, pre-infiltrated (μ = 1e-7 MPa·s), vent at
 the punch edge x = 40, is closed at 0.05 mm/s; in-plane motion is held so both runs
@@ -6,11 +7,13 @@ compact identically and the plate positions coincide at every time.
 """
 
 import numpy as np
+import pytest
 
 from wcm_core import run
 from wcm_coupling.cases import squeeze_strip_scene
 
 
+@pytest.mark.slow
 def test_viscous_reaction_is_dry_plus_fluid_pressure():
     kw = {"in_plane": "blocked", "nx": 20, "end": 1.0, "length": 40.0}
     dry = run(squeeze_strip_scene(wet=False, **kw)).history
@@ -25,4 +28,4 @@ def test_viscous_reaction_is_dry_plus_fluid_pressure():
         rel = np.abs((total - d) - fluid) / np.abs(fluid)
         print(tool, "fluid share of the reaction at the end", fluid[-1] / total[-1],
               "max |(viscous - dry) - fluid| / fluid", rel.max())
-        assert rel.max() < 0.01
+        assert rel.max() < 1e-3          # measured 2.1e-4 for both tools

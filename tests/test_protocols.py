@@ -29,6 +29,7 @@ def column_scene(section="column", end=2.0):
     return scene
 
 
+@pytest.mark.slow
 def test_monolithic_with_a_stand_in_skeleton_matches_the_series():
     out, res = run_terzaghi(column_scene(), tv=(0.05, 0.2))
     assert set(out) == {0.05, 0.2}

@@ -223,8 +223,8 @@ class TwoWayCoupling(CouplingScheme):
             raise SceneError([(f"tools[{i}].force", f"coupling scheme "
                                f"'{self.params['scheme']}': a force-controlled tool must "
                                "balance the resin pressure on its face; use "
-                               "coupling.scheme = \"monolithic\" with forming.integrator = "
-                               "\"implicit\", or prescribe the tool's velocity or "
+                               f"coupling.scheme = \"monolithic\" with {sk.section}.integrator"
+                               " = \"implicit\", or prescribe the tool's velocity or "
                                "displacement")])
         self.registry.declare("tool_fluid_force", "global", (len(tools), 3), "N", "coupling",
                               "Resin part of the force each tool exerts on the stack, "

@@ -2,7 +2,8 @@
 
 Used by the tests and by the study scripts in examples/ and benchmarks/; research codes
 can use them to reproduce the verification. References: the JSON files of
-``tests/refs`` (copies of the project's exact solutions).
+``tests/refs`` (exact solutions with independent numerical cross-checks: Terzaghi's
+Fourier series, the squeeze flow out of a strip between closing plates).
 """
 
 import json
@@ -103,7 +104,9 @@ def squeeze_strip_scene(in_plane="blocked", nx=50, end=2.0, dt=0.05, fixed_stres
 
     ``in_plane = "blocked"``: every node is held in x and y, so the compaction is
     uniform and the reference's deformable (K(φ(t))) profile applies exactly;
-    ``"free"``: only the closed end is held in x (as the source's strip study).
+    ``"free"``: only the closed end is held in x (as the strip study of "Towards numerical
+    prediction of flow-induced fiber displacements during wet compression molding (WCM)",
+    KIT).
     ``wet = False``: the same stack dry (no flow, no coupling).
     """
     if in_plane == "blocked":
