@@ -23,17 +23,14 @@ Jacobian
     [ D/Δt      A      ] [Δp] = − [r_p]
 
 uses the exact source derivative D = Δt ∂s/∂x (:func:`~wcm_coupling.blocks.source_jacobian`;
-for the volume
-rate D = G_vᵀ, the volume part of G transposed) and neglects the derivatives of G and A
-with respect to x at fixed p (a quasi-Newton: the rate is linear where the pressure is
-large compared to the skeleton's stiffness). The
-coupling blocks G_v (and the flow's Darcy operator, whose own assembly equals
-scikit-fem's to 1e-13) are integrated on the current geometry with scikit-fem forms
+for the volume rate D = G_vᵀ, the volume part of G transposed) and neglects the
+derivatives of G and A with respect to x at fixed p (a quasi-Newton: the rate is linear
+where the pressure is large compared to the skeleton's stiffness). The coupling block
+G_v is integrated on the current geometry with scikit-fem forms
 (``newton.assembly = "scikit-fem"``) or with the same Gauss points in numpy (default,
-shared with D; equal to round-off). The
-system is solved directly (SuperLU) or, above ``direct_max_dofs``, by GMRES with a
-block-triangular preconditioner: AMG on K and AMG on the approximate Schur complement
-A + D diag(K)⁻¹ G / Δt.
+shared with D; equal to round-off). The system is solved directly (SuperLU with static
+pivots) or, above ``direct_max_dofs``, by GMRES with a block-triangular preconditioner:
+AMG on K and AMG on the approximate Schur complement A + D diag(K)⁻¹ G / Δt.
 
 After convergence the flow submodel takes the step on the converged geometry (its own
 bookkeeping of resin, vents and fill), which reproduces p; the difference is checked.
