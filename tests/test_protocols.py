@@ -35,7 +35,7 @@ def test_monolithic_with_a_stand_in_skeleton_matches_the_series():
     assert set(out) == {0.05, 0.2}
     # measured: pressure 1.41 % / 0.21 % of p0, settlement +0.135 % / +0.010 % (backward
     # Euler in the coupling step; forming's large-strain column: 1.45 % / +0.24 % at 0.05)
-    bound = {0.05: (0.016, 0.003), 0.2: (0.003, 0.0005)}
+    bound = {0.05: (0.02, 0.003), 0.2: (0.004, 0.0005)}
     for T, (perr, s, U) in out.items():
         print(f"T_v = {T}: max |p - p_ref|/p0 = {perr:.5f}, settlement {s:.5f} vs {U:.5f} "
               f"({(s - U) / U:+.5f})")

@@ -101,8 +101,9 @@ class TwoWayCoupling(CouplingScheme):
     - ``parameters``: a :class:`wcm_core.schema.Section` of its ``[coupling]`` keys
       (``scheme`` is added by the core);
     - ``setup()``: call ``super().setup()`` first; a scheme that sends the resin's force
-      back to the skeleton calls :meth:`setup_two_way` (declares ``external_force``) and
-      :meth:`setup_force_controlled_tools`;
+      back to the skeleton calls :meth:`setup_two_way` (declares ``external_force``;
+      reads the scheme's keys ``immersed`` and ``pressure_stabilisation``, so declare
+      them in ``parameters``) and :meth:`setup_force_controlled_tools`;
     - ``advance(t, dt)``: advance ``skeleton`` and ``flow`` (in any order, as often as
       it likes, going back with their ``snapshot``/``restore``), then every submodel of
       ``others``, then call :meth:`publish_split`; return the step taken (None: dt).
@@ -114,6 +115,11 @@ class TwoWayCoupling(CouplingScheme):
 
     Attributes
     ----------
+    params : dict
+        The validated ``[coupling]`` table.
+    registry, mesh, out_dir
+        The field registry, the mesh and the output folder (None: write no files), set
+        by the driver before :meth:`setup`.
     skeleton, flow : Submodel
         The two sides (:class:`CoupledPair`).
     others : list of Submodel

@@ -14,7 +14,7 @@ from .base import TwoWayCoupling
 
 @coupling_schemes.register("weak")
 class WeakCoupling(TwoWayCoupling):
-    """Skeleton step, then flow on the new geometry; no force back."""
+    """Deformation → pressure only: skeleton step, then flow on the new geometry."""
 
     def advance(self, t, dt):
         self.skeleton.advance(t, dt)
