@@ -8,7 +8,7 @@ Everything here is a sparse matrix on the current positions x (trilinear hexahed
 - :func:`face_coupling_matrix`: F (3n × n), F p = ∮ N_a p n da over given faces, so
   G = G_v − F over the loaded faces is :func:`wcm_coupling.fluid_force.nodal_fluid_force`;
 - :func:`element_volume_gradients`: the element integrals ∫_e N_a ∇N_b dv and ∫_e N_a dv
-  that G_v and the source derivative share;
+  that G_v and the derivative of the volume source share;
 - :func:`source_jacobian`: Δt ∂s/∂x of the skeleton's volume source in the resin balance.
 """
 

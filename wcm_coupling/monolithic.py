@@ -247,7 +247,7 @@ class MonolithicCoupling(TwoWayCoupling):
         ru = math.hypot(float(np.linalg.norm(r_u[free])), float(np.linalg.norm(r_T)))
         eu = ru / (prm["rtol"] * su + prm["atol_force"])
         ep = float(np.linalg.norm(r_p[~fixed])) / (prm["rtol"] * sp_ + prm["atol_flow"])
-        # the source derivative D is built only for a correction, not for line-search
+        # the volume-source derivative D is built only for a correction, not for line-search
         # trials or the converged iterate
         phi = np.asarray(self.registry.read("fiber_volume_content"), dtype=float)
         return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
