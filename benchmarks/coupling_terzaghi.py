@@ -10,10 +10,13 @@ out/studies/terzaghi_<relaxation>.csv/.png.
                                           [--relaxations iqn-ils aitken]
 
 Two sweeps per accelerator: the mesh at the first coupling step, and the coupling step
-at the first mesh ("order" is then the order in 1/Δt). Measured (2026-12-12, nz = 10,
-IQN-ILS): Δt = 0.1 / 0.05 / 0.025 s gives pressure errors 2.6 / 1.25 / 0.63 % of p0 and
-settlement errors 2.3 / 1.07 / 0.45 %: first order in Δt (the coupling step is backward
-Euler); refining the mesh from 10 to 20 elements changes nothing at Δt = 0.05 s.
+at the first mesh ("order" is then the order in 1/Δt). Measured (2026-12-16, with the
+default pressure stabilisation, IQN-ILS; ``--nz 10 20 --dt 0.05 0.1 0.025``): at nz = 10,
+Δt = 0.1 / 0.05 / 0.025 s gives pressure errors 2.80 / 1.45 / 0.78 % of p0 (order 0.94,
+0.92: first order, the coupling step is backward Euler) and settlement errors 0.93 /
+0.24 / 0.83 % (the stabilisation's O(h) extra settlement and the step's lag have
+opposite signs and nearly cancel at 0.05 s); nz = 20 at Δt = 0.05 s gives 1.38 % and
+0.75 %: the pressure error is the time step's. 2.3–2.9 sub-iterations per step.
 """
 
 import argparse
