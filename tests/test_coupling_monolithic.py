@@ -1,6 +1,7 @@
-"""Monolithic u–p coupling (wcm_coupling.monolithic): its building blocks against the
-reference fluid force and finite differences, Terzaghi against the series, the split
-schemes converging to it as their tolerance tightens, and its error handling and log.
+"""Monolithic u–p coupling (wcm_coupling.monolithic, wcm_coupling.blocks): its building
+blocks against the reference fluid force and finite differences, Terzaghi against the
+series, the split schemes converging to it as their tolerance tightens, and its error
+handling and log.
 
 References: tests/refs/terzaghi.json (Fourier series); the blocks against
 :func:`wcm_coupling.fluid_force.nodal_fluid_force` and central differences of the flow's
@@ -15,6 +16,7 @@ import pytest
 from wcm_core import RunError, SceneError, Simulation
 from wcm_core.mesh import Mesh, stack_mesh
 from wcm_core.output import read_csv
+from wcm_coupling.blocks import face_coupling_matrix, source_jacobian, volume_coupling_matrix
 from wcm_coupling.cases import (
     bottom_line,
     column_nodes,
@@ -24,10 +26,12 @@ from wcm_coupling.cases import (
     terzaghi_scene,
 )
 from wcm_coupling.fluid_force import nodal_fluid_force
-from wcm_coupling.monolithic import face_coupling_matrix, source_jacobian, volume_coupling_matrix
 from wcm_flow.assembly import DarcyPattern
 
 P0 = 0.002          # Terzaghi load (MPa), as terzaghi_scene's default
+# measured (nz = 10, Δt = 0.05 s, boundary force and press alike): pressure 1.45 / 0.25 %
+# of p0, settlement +0.24 / +0.12 % at T_v = 0.05 / 0.2; bounds about twice that
+BOUND = {0.05: (0.02, 0.005), 0.2: (0.005, 0.003)}
 
 
 # -- building blocks ----------------------------------------------------------------------
@@ -115,14 +119,15 @@ def terzaghi_monolithic(end, **newton):
     return s
 
 
+@pytest.mark.slow
 def test_monolithic_terzaghi_matches_the_series():
     out, res = run_terzaghi(terzaghi_monolithic(2.0), tv=(0.05, 0.2))
     assert set(out) == {0.05, 0.2}
     for T, (perr, s, U) in out.items():
         print(f"T_v = {T}: max |p - p_ref|/p0 = {perr:.4f}, settlement {s:.4f} vs {U:.4f} "
               f"({(s - U) / U:+.4f})")
-        assert perr < 0.02, (T, perr)
-        assert abs(s - U) / U < 0.02, (T, s, U)
+        assert perr < BOUND[T][0], (T, perr)
+        assert abs(s - U) / U < BOUND[T][1], (T, s, U)
     c = res.summary["coupling"]
     print("monolithic Terzaghi:", {k: c[k] for k in ("steps", "mean_iterations",
                                                       "max_iterations", "cutbacks",
@@ -177,6 +182,7 @@ def assert_converges(dp, factor, tightest):
     assert dp[-1] < tightest, dp
 
 
+@pytest.mark.slow
 def test_strong_converges_to_monolithic_on_terzaghi():
     def make(scheme, rtol):
         if scheme == "monolithic":
@@ -298,6 +304,7 @@ def press_column(scheme, integrator="implicit", end=2.0, p0=0.002):
     return scene
 
 
+@pytest.mark.slow
 def test_force_controlled_press_consolidates_as_the_series():
     p0 = 0.002
     r = ref("terzaghi")
@@ -309,6 +316,8 @@ def test_force_controlled_press_consolidates_as_the_series():
     col = col[np.argsort(pts[col, 2])]
     depth = pts[col, 2] / 10.0                      # from the drained bottom
     top = sim.mesh.node_sets["top"]
+    f = next(m for m in sim.submodels if m.section == "forming")
+    normal = f.tool_normals()[0]                    # the press's, into the stack
     seen = set()
     while not sim.done:
         sim.step()
@@ -318,14 +327,13 @@ def test_force_controlled_press_consolidates_as_the_series():
         seen.add(T)
         p = np.asarray(sim.registry.read("pressure"))[col] / p0
         pref = np.interp(depth, r["z_over_H"], profiles[T]["p_over_p0"])
-        f = next(m for m in sim.submodels if m.section == "forming")
-        s = -float((f.x[top, 2] - f.X[top, 2]).mean()) / (p0 * 10.0)
+        s = -float(np.asarray(sim.registry.read("displacement"))[top, 2].mean()) / (p0 * 10.0)
         contact = f.diagnostics()["press.force_normal"]
-        fluid = float(np.asarray(sim.registry.read("tool_fluid_force"))[0] @ f.tools_arr[1][0])
+        fluid = float(np.asarray(sim.registry.read("tool_fluid_force"))[0] @ normal)
         print(f"T_v = {T}: max |p/p0 - ref| {np.abs(p - pref).max():.4f}, settlement {s:.4f} "
               f"(series {U[T]:.4f}), press: contact {contact:.3e} + resin {fluid:.3e} N")
-        assert np.abs(p - pref).max() < 0.02
-        assert s == pytest.approx(U[T], rel=0.02)
+        assert np.abs(p - pref).max() < BOUND[T][0]
+        assert s == pytest.approx(U[T], rel=BOUND[T][1])
         assert contact + fluid == pytest.approx(p0, rel=1e-8)   # the press's balance
         assert fluid > 0.5 * p0 if T == 0.05 else fluid > 0.0   # the resin carries most
     assert seen == {0.05, 0.2}
