@@ -65,18 +65,11 @@ def best_of(fn, repeat, cpu=False):
 
 def element_kernel_runner(f, parallel):
     """The element kernel on the current positions, on all threads or on one."""
-    el = f.el
-    (cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row, comp_kind,
-     comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, ehg, kdir, jac, work,
-     node_ptr, node_ent) = el
-    kern = ex._elements_parallel
     threads = numba.get_num_threads()
 
     def run():
         numba.set_num_threads(threads if parallel else 1)
-        kern(f.x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
-             comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig,
-             f.omega2, ehg, kdir, jac, work, node_ptr, node_ent, f.fint)
+        ex.element_forces(f.x, f.el, f.omega2, f.fint)
         numba.set_num_threads(threads)
     return run
 
@@ -113,16 +106,17 @@ def main():
         el = f.el
         udncf = f.membrane[0].kernel_row()[1]
         kit = f.compaction[0].kernel_data()[1]
-        kh = f.work[:, 39:42].copy()
+        kh = el.hg_stiffness.copy()
 
         def numpy_run(f=f, el=el, udncf=udncf, kit=kit, kh=kh):
-            element_forces_numpy(f.x, el[0], f.bbar, el[2], el[3], el[6], el[8], udncf, kit, kh)
+            element_forces_numpy(f.x, el.cells, f.bbar, el.volume, el.hourglass_vectors,
+                                 el.frames, el.phi0, udncf, kit, kh)
         numpy_run()
         t_np = (best_of(numpy_run, max(1, args.repeat // 2), cpu=True) if m <= 64000
                 else math.nan)
         # whole explicit steps: elements + gather + contact + nodal update + energies
         f.x[...] = f.X
-        f._forces(0.0)
+        f.evaluate_forces(0.0)
         f.params["time_step"] = 1e-6
         t_steps = {}
         overhead = {}

@@ -9,15 +9,8 @@ explicit model: contact, dynamics, mass scaling), within 0.5 % (issue 4).
 
 import numpy as np
 import pytest
-from forming_scenes import compaction_scene, forming, run_steps
+from forming_scenes import AREA, H0, compaction_scene, forming, law_of, run_compaction, run_steps
 from scipy.integrate import quad
-
-from wcm_core.plugins import compaction_laws
-from wcm_core.schema import validate
-from wcm_forming.compaction import make_compaction_law
-
-AREA = 100.0
-H0 = 2.4
 
 KIT_TABLE = [[0.30, 0.003], [0.36, 0.0075], [0.42, 0.0412], [0.48, 0.14], [0.52, 0.33],
              [0.56, 0.58], [0.60, 0.957], [0.65, 1.8]]
@@ -31,36 +24,6 @@ CASES = {
     "power-law": ({"law": "power-law", "phi_ref": 0.12, "k": 300.0, "n": 9.0}, 0.42, 0.55),
     "table": ({"law": "table", "points": KIT_TABLE}, 0.42, 0.75),
 }
-
-
-def law_of(spec):
-    cls = compaction_laws.get(spec["law"])
-    params = validate(cls.parameters, {k: v for k, v in spec.items() if k != "law"})
-    return make_compaction_law({"law": spec["law"], **params})
-
-
-def run_compaction(spec, phi0, travel, scene=None, **kw):
-    """Run the compaction scene (or ``scene``, e.g. the same with another integrator) and
-    record per coupling step the tool pressures against the law at the stack's φ."""
-    law = law_of(spec)
-    rows = []
-
-    def record(sim):
-        f = forming(sim)
-        m = sim.mesh
-        h = f.x[m.node_sets["top"], 2].mean() - f.x[m.node_sets["bottom"], 2].mean()
-        phi = phi0 * H0 / h
-        d = f.diagnostics()
-        phi_e = sim.registry.read("fiber_volume_content")
-        rows.append({"t": sim.t, "phi": phi, "tool": d["punch.force_normal"] / AREA,
-                     "plate": d["plate.force_normal"] / AREA, "law": float(law.pressure(phi)),
-                     "sig33": -f.sig[:, 2, 2].copy(), "law_e": law.pressure(phi_e),
-                     "dt_stable": d.get("dt_stable")})
-
-    if scene is None:
-        scene = compaction_scene(spec, phi0=phi0, travel=travel, **kw)
-    sim, res = run_steps(scene, record)
-    return law, rows, sim, res
 
 
 @pytest.fixture(scope="module", params=list(CASES))

@@ -30,13 +30,15 @@ def build(membrane, compaction=None, distort=0.0, angles=(0.0, 30.0, 90.0), phi0
     reg.declare("initial_fiber_volume_content", "element", (), "1", "core")
     reg.publish("initial_fiber_volume_content", np.full(mesh.n_elements, phi0), "core")
     f = FormingSubmodel(scene["forming"], scene)
+    assert f.check_scene(mesh) == []
+    f.declare(reg, mesh)
     f.setup(reg, mesh)
     return f, mesh, inner
 
 
 def set_positions(f, x):
     f.x[...] = x
-    f._forces(0.0)
+    f.evaluate_forces(0.0)
 
 
 def svk_cauchy(F, lam, mu):
@@ -100,7 +102,6 @@ def test_rigid_rotation_is_objective(membrane, compaction):
     # pre-stretched
     set_positions(f, (X - c) @ F_PATCH.T + c)
     sig0 = f.sig.copy()
-    f._publish()
     strains0 = [np.array(f.registry.read(k)) for k in
                 ("strain_fiber", "strain_perpendicular", "strain_shear", "strain_thickness")]
     scale = np.abs(sig0).max()
@@ -110,7 +111,6 @@ def test_rigid_rotation_is_objective(membrane, compaction):
         set_positions(f, (X - c) @ (R @ F_PATCH).T + c)
         np.testing.assert_allclose(f.sig, R @ sig0 @ R.T, atol=1e-11 * scale)
         assert f.ehg.max() < 1e-20 * scale
-        f._publish()
         for k, s0 in zip(("strain_fiber", "strain_perpendicular", "strain_shear",
                           "strain_thickness"), strains0):
             np.testing.assert_allclose(f.registry.read(k), s0, atol=1e-12)
@@ -131,8 +131,8 @@ def test_kernel_matches_numpy_implementation():
     el = f.el
     udncf = f.membrane[0].kernel_row()[1]
     kit = f.compaction[0].kernel_data()[1]
-    fe, sig = element_forces_numpy(x, mesh.cells, f.bbar, el[2], el[3], el[6], el[8], udncf,
-                                   kit, f.work[:, 39:42])
+    fe, sig = element_forces_numpy(x, mesh.cells, f.bbar, el.volume, el.hourglass_vectors,
+                                   el.frames, el.phi0, udncf, kit, el.hg_stiffness)
     scale = np.abs(fe).max()
     np.testing.assert_allclose(f.fe, fe, atol=1e-11 * scale)
     np.testing.assert_allclose(f.sig, sig, atol=1e-11 * np.abs(sig).max())

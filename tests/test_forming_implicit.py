@@ -8,9 +8,18 @@ load steps, and the errors it reports.
 
 import numpy as np
 import pytest
-from forming_scenes import NO_OUTPUT, compaction_scene, forming, run_steps
-from test_forming_compaction import AREA, run_compaction
-from test_forming_tools import ELASTIC, block
+from forming_scenes import (
+    AREA,
+    BLOCK_E,
+    BLOCK_H,
+    ELASTIC,
+    NO_OUTPUT,
+    block,
+    compaction_scene,
+    forming,
+    run_compaction,
+    run_steps,
+)
 
 from wcm_core import RunError, Simulation
 from wcm_coupling.cases import column_nodes, ref, terzaghi_scene
@@ -273,9 +282,7 @@ def test_force_controlled_tool_settles_at_the_exact_stretch():
     Exact: Saint Venant–Kirchhoff, ν = 0, uniaxial strain, F/A = E λ (1 − λ²)/2; the
     tool sits the penalty penetration (F/A) (H/4) / (penalty E λ²) deeper."""
     from scipy.optimize import brentq
-    from test_forming_tools import AREA as A_BLOCK
-    from test_forming_tools import E as E_BLOCK
-    from test_forming_tools import H as H_BLOCK
+    A_BLOCK, E_BLOCK, H_BLOCK = AREA, BLOCK_E, BLOCK_H
 
     sim, res = run_steps(press_scene())
     f = forming(sim)

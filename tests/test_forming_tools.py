@@ -2,22 +2,10 @@
 
 import numpy as np
 import pytest
-from forming_scenes import NO_OUTPUT, forming, run_steps
+from forming_scenes import AREA, ELASTIC, NO_OUTPUT, block, forming, run_steps
+from forming_scenes import BLOCK_E as E
+from forming_scenes import BLOCK_H as H
 from scipy.optimize import brentq
-
-E = 10.0              # MPa
-AREA = 100.0          # mm²
-H = 2.0               # mm
-RHO = 1.0e-6          # t/mm³ (heavy: few steps; the answers are static)
-
-
-def block(n_through=4, size=10.0, thickness=H):
-    return {"generator": "stack", "size": [size, size], "elements": [1, 1],
-            "plies": {"count": n_through, "thickness": thickness / n_through}}
-
-
-ELASTIC = {"density": RHO, "membrane": {"law": "linear-elastic", "youngs_modulus": E,
-                                        "poisson_ratio": 0.0}}
 
 
 def test_force_controlled_tool_settles_at_the_block_stiffness():
@@ -49,7 +37,7 @@ def test_force_controlled_tool_settles_at_the_block_stiffness():
     d = f.diagnostics()
     assert d["press.displacement"] == pytest.approx(u_block + pen, rel=5e-3)
     assert d["press.force_normal"] == pytest.approx(force, rel=5e-3)
-    assert abs(f.tools_arr[7][0]) < 1e-6         # the tool has stopped
+    assert abs(f.tools_arr.tool_travel_rate[0]) < 1e-6         # the tool has stopped
     s = res.summary["submodels"]["forming"]
     assert abs(s["energy_balance_error"]) < 0.01 * s["energies"]["external_work"]
 

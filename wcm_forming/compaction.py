@@ -28,7 +28,7 @@ import numpy as np
 from wcm_core.plugins import compaction_laws
 from wcm_core.schema import Choice, Float, Section, Vector
 
-#: kind codes understood by :func:`wcm_forming.element.compaction_pressure`
+#: kind codes understood by :func:`wcm_forming.law_kernels.compaction_pressure`
 KIND_NONE, KIND_KIT, KIND_POWER, KIND_TABLE = 0, 1, 2, 3
 #: length of a parameter row of a compaction law
 N_PARAMS = 10

@@ -1,4 +1,4 @@
-"""Rigid tools, friction laws and the packing of histories for the explicit kernel.
+"""Rigid tools: friction laws, the plane of each tool and its contact surface.
 
 Tools are analytic planes ``(x − p)·n = 0`` with the normal n pointing from the tool
 into the stack; a node of the tool's contact region penetrates when (x − p)·n < 0.
@@ -11,18 +11,20 @@ element under the node: K its current tangent in the material direction closest 
 the tool normal, L its length in that direction. The penalty therefore scales with
 the softest material that touches and with compaction stiffening, the penetration
 stays about 1/penalty of the element's strain under the same pressure, and the
-contact springs (with their stiffening, see :func:`wcm_forming.explicit.contact_forces`)
+contact springs (with their stiffening, see :func:`wcm_forming.explicit_contact.contact_forces`)
 enter the step limit of the surface nodes. Friction laws are pluggable
-(:data:`wcm_core.plugins.friction_laws`); the kernel evaluates Coulomb with τ_max
-(see :func:`wcm_forming.explicit.contact_forces`).
+(:data:`wcm_core.plugins.friction_laws`); the kernels evaluate Coulomb with τ_max
+(:func:`wcm_forming.explicit_contact.contact_forces`,
+:func:`wcm_forming.implicit_contact.contact_forces`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from wcm_core import hexgeom
 from wcm_core.plugins import friction_laws
-from wcm_core.schema import Float, Section
+from wcm_core.schema import Float, Section, evaluate_history
 
 
 @friction_laws.register("coulomb")
@@ -58,43 +60,13 @@ class Frictionless(Coulomb):
 
 
 def make_friction(spec):
+    """Instance of the friction law of a validated ``{law = ..., ...}`` table."""
     cls = friction_laws.get(spec["law"])
     law = cls({k: v for k, v in spec.items() if k != "law"})
     for attr in ("coefficient", "tau_max", "stiffness_ratio"):
         if not hasattr(law, attr):
             raise TypeError(f"friction law '{spec['law']}' lacks '{attr}' for the kernel")
     return law
-
-
-class HistoryTable:
-    """Packs scene histories (constants or ``[[t, v], ...]``) into flat kernel arrays.
-
-    Each history gets an id; values are stored as 3-vectors (scalars in component 0).
-    """
-
-    def __init__(self):
-        self.t, self.v, self.ptr = [], [], [0]
-
-    def add(self, history):
-        if isinstance(history, list) and history and isinstance(history[0], list) \
-                and len(history[0]) == 2 and isinstance(history[0][0], float):
-            rows = history
-        else:
-            rows = [[0.0, history]]
-        for ti, vi in rows:
-            v = np.zeros(3)
-            vi = np.atleast_1d(np.asarray(vi, dtype=float))
-            v[:len(vi)] = vi
-            self.t.append(float(ti))
-            self.v.append(v)
-        self.ptr.append(len(self.t))
-        return len(self.ptr) - 2
-
-    def arrays(self):
-        if not self.t:
-            return (np.zeros(1, dtype=np.int64), np.zeros(0), np.zeros((0, 3)))
-        return (np.asarray(self.ptr, dtype=np.int64), np.asarray(self.t),
-                np.asarray(self.v).reshape(-1, 3))
 
 
 def nodal_areas(points, quads, n_nodes):
@@ -111,3 +83,80 @@ def face_normal(points, quads):
     p = points[quads]
     nrm = 0.5 * np.cross(p[:, 2] - p[:, 0], p[:, 3] - p[:, 1]).sum(axis=0)
     return nrm / np.linalg.norm(nrm)
+
+
+def tool_region(tool):
+    """The region (``side`` or ``region``) whose nodes may touch the tool."""
+    return tool["side"] if tool["side"] is not None else tool["region"]
+
+
+def tool_plane(mesh, tool):
+    """Point and unit normal of a tool's plane at t = 0 (before any pre-load offset).
+
+    The normal defaults to the opposite of the surface's mean outward normal, the point
+    to the surface node farthest into the tool; a displacement history adds d(0).
+    """
+    region = tool_region(tool)
+    quads = mesh.region_faces(region)
+    nodes = mesh.region_nodes(region)
+    if tool["normal"] is not None:
+        n = np.asarray(tool["normal"], float)
+        n = n / np.linalg.norm(n)
+    else:
+        n = -face_normal(mesh.points, quads)
+    if tool["point"] is not None:
+        p = np.asarray(tool["point"], float)
+    else:
+        g = mesh.points[nodes] @ n
+        p = mesh.points[nodes[np.argmin(g)]]
+    if tool["displacement"] is not None:
+        p = p + evaluate_history(tool["displacement"], 0.0)
+    return p, n
+
+
+def quad_owners(mesh, quads):
+    """Element of each boundary quad (matched on its sorted node ids)."""
+    faces = np.sort(mesh.cells[:, hexgeom.FACES].reshape(-1, 4), axis=1)
+    keys = np.concatenate([np.sort(quads, axis=1), faces])
+    _, inv = np.unique(keys, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    owner_of = np.empty(inv.max() + 1, dtype=np.int64)
+    owner_of[inv[len(quads):]] = np.repeat(np.arange(mesh.n_elements), 6)
+    return owner_of[inv[:len(quads)]]
+
+
+def preload_tools(ct, tools, X, fint):
+    """Move each tool whose plane touches the stack into it by the penetration at which
+    its penalty force balances the internal force ``fint`` of its nodes (the median over
+    the nodes); a pre-strained stack then starts in equilibrium.
+
+    Parameters
+    ----------
+    ct, tools : ContactPairs, Tools
+        The contact pairs (with the penalty of the coming step) and the tools; the
+        tools' ``tool_origin`` is moved in place.
+    X, fint : ndarray (n, 3)
+        Reference positions and the internal force there.
+
+    Returns
+    -------
+    ndarray (n_tools,)
+        The penetration given to each tool (0: not touching).
+    """
+    size = np.ptp(X, axis=0).max()
+    preload = np.zeros(len(tools.tool_origin))
+    for T in range(len(preload)):
+        sel = ct.pair_tool == T
+        if not np.any(sel):
+            continue
+        nodes = ct.pair_node[sel]
+        gap = (X[nodes] - tools.tool_origin[T]) @ tools.tool_normal[T]
+        if gap.min() > 1e-9 * size:
+            continue
+        fn = fint[nodes] @ tools.tool_normal[T]      # internal force the tool must balance
+        pen = fn / (ct.pair_penalty_end[sel] * ct.pair_area[sel])
+        pen = pen[np.isfinite(pen)]
+        if pen.size and np.median(pen) > 0:
+            preload[T] = float(np.median(pen))
+            tools.tool_origin[T] += preload[T] * tools.tool_normal[T]
+    return preload

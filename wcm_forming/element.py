@@ -39,7 +39,8 @@ S = S_membrane(E) + S_compaction, E = ½(FᵀF − I) in the reference material 
 λ3 = 1/|F⁻ᵀ n0| (distance between deformed ply planes) through the energy w(λ3) with
 w'(λ3) = −p(φ), φ = φ0/λ3. Then S_c = −p λ3³ m⊗m with m = C⁻¹ n0 and the Cauchy
 stress is σ_c = −p (λ3/J) n⊗n: in pure thickness compaction (λ3 = J) σ33 = −p(φ0/J)
-exactly, the requirement of DESIGN §2.1. Out-of-plane shear does not change λ3.
+exactly: laterally confined compaction carries exactly the law's pressure at the
+current fiber volume content. Out-of-plane shear does not change λ3.
 
 Stable time step
 ----------------
@@ -61,9 +62,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from wcm_core import hexgeom
+
+from .law_kernels import compaction_pressure, membrane_stress
 
 #: hourglass base vectors h_k over the 8 corners (ξη, ηζ, ζξ, ξηζ)
 HOURGLASS_BASE = np.stack([
@@ -110,92 +113,6 @@ def element_geometry(points, cells, frames):
     bsq = np.einsum("mai,mai->m", bbar, bbar)
     return (np.ascontiguousarray(bbar), vol, np.ascontiguousarray(gamma),
             np.ascontiguousarray(gdir), bsq)
-
-
-# ---------------------------------------------------------------------------------------
-# compaction laws (kind codes of wcm_forming.compaction)
-@njit(cache=True, error_model="numpy", inline="always")
-def compaction_pressure(kind, rows, k, tx, ty, tm, t0, t1, phi):
-    """Compressive pressure p(φ) and dp/dφ of a compaction law (kernel form)."""
-    if kind == 0:
-        return 0.0, 0.0
-    if kind == 1:   # kit-exponential
-        phi_ref = rows[k, 0]
-        if rows[k, 1] > 0.5:
-            eps = math.log(phi / phi_ref)
-            deps = 1.0 / phi
-        else:
-            eps = 1.0 - phi_ref / phi
-            deps = phi_ref / (phi * phi)
-        e0, eps0, a0 = rows[k, 3], rows[k, 4], rows[k, 5]
-        ei, eii, eiii = rows[k, 6], rows[k, 7], rows[k, 8]
-        ex = 0.0
-        if eps > eps0:
-            ex = a0 * math.exp(ei * (eps - eii) + eiii)
-        if rows[k, 2] > 0.5:    # secant reading
-            return (e0 + ex) * eps, (e0 + ex + ex * ei * eps) * deps
-        sig = e0 * eps
-        if eps > eps0:
-            sig += (ex - a0 * math.exp(ei * (eps0 - eii) + eiii)) / ei
-        return sig, (e0 + ex) * deps
-    if kind == 2:   # Toll power law
-        phi_ref, kk, n = rows[k, 0], rows[k, 1], rows[k, 2]
-        return kk * (phi ** n - phi_ref ** n), kk * n * phi ** (n - 1.0)
-    # monotone cubic table, linear outside
-    if phi <= tx[t0]:
-        return ty[t0] + tm[t0] * (phi - tx[t0]), tm[t0]
-    if phi >= tx[t1 - 1]:
-        return ty[t1 - 1] + tm[t1 - 1] * (phi - tx[t1 - 1]), tm[t1 - 1]
-    lo, hi = t0, t1 - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if tx[mid] <= phi:
-            lo = mid
-        else:
-            hi = mid
-    h = tx[hi] - tx[lo]
-    t = (phi - tx[lo]) / h
-    h00 = (1 + 2 * t) * (1 - t) ** 2
-    h10 = t * (1 - t) ** 2
-    h01 = t * t * (3 - 2 * t)
-    h11 = t * t * (t - 1)
-    p = h00 * ty[lo] + h10 * h * tm[lo] + h01 * ty[hi] + h11 * h * tm[hi]
-    d00 = 6 * t * t - 6 * t
-    d10 = 3 * t * t - 4 * t + 1
-    d01 = -d00
-    d11 = 3 * t * t - 2 * t
-    dp = (d00 * ty[lo] + d01 * ty[hi]) / h + d10 * tm[lo] + d11 * tm[hi]
-    return p, dp
-
-
-@njit(cache=True, error_model="numpy", inline="always")
-def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
-    """S in the material frame and its tangents (kernel form), as a 15-tuple.
-
-    (S11, S22, S33, S12, S13, S23; ∂S_ii/∂E_ii for 11, 22, 33; |∂S_ii/∂E_jj| for 12, 13,
-    23; shear tangents ∂S_ij/∂γ_ij for 12, 13, 23).
-    """
-    if kind == 0:       # linear-elastic, r = (λ, μ)
-        lam, mu = rows[k, 0], rows[k, 1]
-        tr = e11 + e22 + e33
-        m2 = lam + 2 * mu
-        return (lam * tr + 2 * mu * e11, lam * tr + 2 * mu * e22, lam * tr + 2 * mu * e33,
-                2 * mu * e12, 2 * mu * e13, 2 * mu * e23, m2, m2, m2, abs(lam), abs(lam),
-                abs(lam), mu, mu, mu)
-    r0, r1, r2, r3, r4 = rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3], rows[k, 4]
-    r5, r6, r7, r8 = rows[k, 5], rows[k, 6], rows[k, 7], rows[k, 8]
-    if kind == 1:       # orthotropic, r = C11 C22 C33 C12 C13 C23 G12 G13 G23
-        return (r0 * e11 + r3 * e22 + r4 * e33, r3 * e11 + r1 * e22 + r5 * e33,
-                r4 * e11 + r5 * e22 + r2 * e33, 2 * r6 * e12, 2 * r7 * e13, 2 * r8 * e23,
-                r0, r1, r2, abs(r3), abs(r4), abs(r5), r6, r7, r8)
-    # udncf, r = E1t E1c E2 E2nl G12 G12nl G13 G23
-    e1 = r0 if e11 >= 0.0 else r1
-    g = 2 * e12
-    # the stable step takes the stiffer branch: a fiber that is in compression now may
-    # be in tension within the step (a compression-based step is 45× too long then)
-    return (e1 * e11, r2 * e22 + r3 * e22 ** 3, 0.0, r4 * g + r5 * g ** 3, 2 * r6 * e13,
-            2 * r7 * e23, max(r0, r1), r2 + 3 * r3 * e22 * e22, 0.0, 0.0, 0.0, 0.0,
-            r4 + 3 * r5 * g * g, r6, r7)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -253,28 +170,29 @@ def material_point(k, phi0e, J, caa, cpp, cnn, cap, can, cpn, mem_kind, mem_row,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _hourglass_mode(w, e, m, kh1, kh2, kh3, h0, h1, h2, a0, a1, a2, p0, p1, p2, n0, n1, n2):
-    """One hourglass mode: amplitudes q_i = H·d_i, incremental Q_i += k_i Δq_i (state in
-    w[e, 15+3m:18+3m] and w[e, 27+3m:30+3m]); returns Σ_i Q_i d_i and the work."""
-    iq, iQ = 15 + 3 * m, 27 + 3 * m
+def _hourglass_mode(hq, hf, e, m, kh1, kh2, kh3, h0, h1, h2, a0, a1, a2, p0, p1, p2, n0, n1,
+                    n2):
+    """One hourglass mode m: amplitudes q_i = H·d_i (state hq[e, m]), incremental
+    Q_i += k_i Δq_i (state hf[e, m]); returns Σ_i Q_i d_i and the work."""
     q1 = h0 * a0 + h1 * a1 + h2 * a2
     q2 = h0 * p0 + h1 * p1 + h2 * p2
     q3 = h0 * n0 + h1 * n1 + h2 * n2
-    d1, d2, d3 = q1 - w[e, iq], q2 - w[e, iq + 1], q3 - w[e, iq + 2]
-    t1 = w[e, iQ] + kh1 * d1
-    t2 = w[e, iQ + 1] + kh2 * d2
-    t3 = w[e, iQ + 2] + kh3 * d3
-    dw = 0.5 * ((w[e, iQ] + t1) * d1 + (w[e, iQ + 1] + t2) * d2 + (w[e, iQ + 2] + t3) * d3)
-    w[e, iq], w[e, iq + 1], w[e, iq + 2] = q1, q2, q3
-    w[e, iQ], w[e, iQ + 1], w[e, iQ + 2] = t1, t2, t3
+    d1, d2, d3 = q1 - hq[e, m, 0], q2 - hq[e, m, 1], q3 - hq[e, m, 2]
+    Q1, Q2, Q3 = hf[e, m, 0], hf[e, m, 1], hf[e, m, 2]
+    t1 = Q1 + kh1 * d1
+    t2 = Q2 + kh2 * d2
+    t3 = Q3 + kh3 * d3
+    dw = 0.5 * ((Q1 + t1) * d1 + (Q2 + t2) * d2 + (Q3 + t3) * d3)
+    hq[e, m, 0], hq[e, m, 1], hq[e, m, 2] = q1, q2, q3
+    hf[e, m, 0], hf[e, m, 1], hf[e, m, 2] = t1, t2, t3
     return (t1 * a0 + t2 * p0 + t3 * n0, t1 * a1 + t2 * p1 + t3 * n1,
             t1 * a2 + t2 * p2 + t3 * n2, dw)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
-                  mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
-                  fe, sig, omega2, ehg, kdir, jac, work):
+def element_point(e, x, cells, bmat, vol, gamma, gdir, frames, mat, phi0, mem_kind, mem_row,
+                  comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig,
+                  omega2, ehg, kdir, jac, hg_q, hg_f, hg_k):
     """Internal force (fe[e], incl. hourglass), Cauchy stress and ω² bound of element e.
 
     ``bmat`` holds the uniform gradients in the material frame, B̃_a = R0 B̄_a (R0 rows
@@ -370,16 +288,16 @@ def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, m
             h30 += g * x0
             h31 += g * x1
             h32 += g * x2
-        # stiffnesses frozen per coupling step in work[e, 39:42]
-        kh1, kh2, kh3 = work[e, 39], work[e, 40], work[e, 41]
-        T00, T01, T02, dw0 = _hourglass_mode(work, e, 0, kh1, kh2, kh3, h00, h01, h02, a0, a1, a2,
-                                             p0, p1, p2, n0, n1, n2)
-        T10, T11, T12, dw1 = _hourglass_mode(work, e, 1, kh1, kh2, kh3, h10, h11, h12, a0, a1, a2,
-                                             p0, p1, p2, n0, n1, n2)
-        T20, T21, T22, dw2 = _hourglass_mode(work, e, 2, kh1, kh2, kh3, h20, h21, h22, a0, a1, a2,
-                                             p0, p1, p2, n0, n1, n2)
-        T30, T31, T32, dw3 = _hourglass_mode(work, e, 3, kh1, kh2, kh3, h30, h31, h32, a0, a1, a2,
-                                             p0, p1, p2, n0, n1, n2)
+        # stiffnesses frozen per coupling step
+        kh1, kh2, kh3 = hg_k[e, 0], hg_k[e, 1], hg_k[e, 2]
+        T00, T01, T02, dw0 = _hourglass_mode(hg_q, hg_f, e, 0, kh1, kh2, kh3, h00, h01, h02,
+                                             a0, a1, a2, p0, p1, p2, n0, n1, n2)
+        T10, T11, T12, dw1 = _hourglass_mode(hg_q, hg_f, e, 1, kh1, kh2, kh3, h10, h11, h12,
+                                             a0, a1, a2, p0, p1, p2, n0, n1, n2)
+        T20, T21, T22, dw2 = _hourglass_mode(hg_q, hg_f, e, 2, kh1, kh2, kh3, h20, h21, h22,
+                                             a0, a1, a2, p0, p1, p2, n0, n1, n2)
+        T30, T31, T32, dw3 = _hourglass_mode(hg_q, hg_f, e, 3, kh1, kh2, kh3, h30, h31, h32,
+                                             a0, a1, a2, p0, p1, p2, n0, n1, n2)
         ehg[e] += dw0 + dw1 + dw2 + dw3
         om2 = max(om2, max(kh1, kh2, kh3) / (rho[e] * v0))
     # f_a = V0 P B̄_a + hourglass
@@ -393,17 +311,6 @@ def element_point(e, x, cells, bmat, vol, gamma, gdir, bsq, frames, mat, phi0, m
         fe[e, a, 2] = (v0 * (P20 * b0 + P21 * b1 + P22 * b2)
                        + g0 * T02 + g1 * T12 + g2 * T22 + g3 * T32)
     omega2[e] = om2
-
-
-@njit(parallel=True, cache=True)
-def element_forces(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
-                   mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
-                   fe, sig, omega2, ehg, kdir, jac, work):
-    """Run :func:`element_point` on every element (parallel, each writes only its own rows)."""
-    for e in prange(cells.shape[0]):
-        element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
-                      mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
-                      rho, fe, sig, omega2, ehg, kdir, jac, work)
 
 
 def node_element_map(cells, n_nodes):
@@ -456,38 +363,3 @@ def element_forces_numpy(x, cells, bbar, vol, gamma, frames, phi0, udncf, kit, k
     q = np.einsum("mka,mai,mdi->mkd", gamma, xe, d)          # (m, 4 modes, 3 dirs)
     fe = fe + np.einsum("mka,mkd,mdi->mai", gamma, kh[:, None, :] * q, d)
     return fe, sigma
-
-
-#: shape functions and their ξ-derivatives at the 2×2×2 Gauss points (weights 1)
-GAUSS_N = np.ascontiguousarray(hexgeom.shape_functions(hexgeom.GAUSS2))
-GAUSS_DN = np.ascontiguousarray(hexgeom.shape_gradients(hexgeom.GAUSS2))
-
-
-@njit(cache=True)
-def gauss_volumes(x, cells, gn, gdn, vol_e, vol_n):
-    """Element volumes and nodal volumes ∫ N_a dv on positions x (2×2×2 Gauss, exact for
-    trilinear hexahedra): what the flow's control volumes see."""
-    vol_n[:] = 0.0
-    for e in range(cells.shape[0]):
-        ve = 0.0
-        for q in range(8):
-            j00 = j01 = j02 = j10 = j11 = j12 = j20 = j21 = j22 = 0.0
-            for a in range(8):
-                n = cells[e, a]
-                x0, x1, x2 = x[n, 0], x[n, 1], x[n, 2]
-                d0, d1, d2 = gdn[q, a, 0], gdn[q, a, 1], gdn[q, a, 2]
-                j00 += x0 * d0
-                j01 += x0 * d1
-                j02 += x0 * d2
-                j10 += x1 * d0
-                j11 += x1 * d1
-                j12 += x1 * d2
-                j20 += x2 * d0
-                j21 += x2 * d1
-                j22 += x2 * d2
-            det = (j00 * (j11 * j22 - j12 * j21) + j01 * (j12 * j20 - j10 * j22)
-                   + j02 * (j10 * j21 - j11 * j20))
-            ve += det
-            for a in range(8):
-                vol_n[cells[e, a]] += gn[q, a] * det
-        vol_e[e] = ve

@@ -26,10 +26,15 @@ rest once it has settled. A balance error above ``energy_tolerance`` of the larg
 energy so far (after the first 50 steps) stops the run: that is what an unstable step
 looks like (a stable one rings by about (ωΔt)²/4 of an excited mode's energy).
 
+The kernels take the named state of :mod:`wcm_forming.state` (``el``, ``ct``,
+``tools``, ``hist``, ``bc``) and write into its arrays.
+
 Developers: numba's on-disk cache (``cache=True``) of the functions here does not notice
-edits of :mod:`wcm_forming.element` (the element kernel is compiled into them). After
-changing element.py, delete ``wcm_forming/__pycache__/*.nbi`` (or touch this file), or
-runs use the old element. Installed packages are not affected (all files change).
+edits of the modules whose kernels are compiled into them (:mod:`wcm_forming.element`,
+:mod:`wcm_forming.law_kernels`, :mod:`wcm_forming.explicit_contact`,
+:mod:`wcm_forming.histories`). After changing one, delete
+``wcm_forming/__pycache__/*.nbi`` (or touch this file), or runs use the old code.
+Installed packages are not affected (all files change).
 """
 
 from __future__ import annotations
@@ -40,6 +45,8 @@ import numpy as np
 from numba import njit, prange
 
 from .element import element_point
+from .explicit_contact import contact_forces, tool_state
+from .histories import history_value, motion
 
 # status codes of run_explicit
 OK, INVERTED, NONFINITE, UNSTABLE, MAX_STEPS = 0, 1, 2, 3, 4
@@ -48,159 +55,6 @@ OK, INVERTED, NONFINITE, UNSTABLE, MAX_STEPS = 0, 1, 2, 3, 4
 (S_DT_PREV, S_KE, S_WINT, S_WEXT, S_ECON, S_EDAMP, S_WMS, S_EHG, S_KE0, S_DT, S_DT_MIN,
  S_DT_MAX, S_STEPS, S_DT_CRIT, S_WTOOL, S_AHEAD, S_EMAX, S_DT_BASE) = range(18)
 N_STATE = 18
-
-
-@njit(cache=True)
-def history_value(h, ptr, ht, hv, t):
-    """Piecewise-linear value (3,) of history h at t, held constant outside."""
-    i0, i1 = ptr[h], ptr[h + 1]
-    if t <= ht[i0] or i1 - i0 == 1:
-        return hv[i0, 0], hv[i0, 1], hv[i0, 2]
-    if t >= ht[i1 - 1]:
-        return hv[i1 - 1, 0], hv[i1 - 1, 1], hv[i1 - 1, 2]
-    j = i0
-    while ht[j + 1] < t:
-        j += 1
-    s = (t - ht[j]) / (ht[j + 1] - ht[j])
-    return (hv[j, 0] + s * (hv[j + 1, 0] - hv[j, 0]), hv[j, 1] + s * (hv[j + 1, 1] - hv[j, 1]),
-            hv[j, 2] + s * (hv[j + 1, 2] - hv[j, 2]))
-
-
-@njit(cache=True)
-def history_integral(h, ptr, ht, hv, t):
-    """∫_0^t of history h (exact for piecewise-linear values held constant outside)."""
-    i0, i1 = ptr[h], ptr[h + 1]
-    r0 = r1 = r2 = 0.0
-    # integrate from 0 to t over the breakpoints
-    ta = 0.0
-    while ta < t:
-        # next breakpoint after ta
-        tb = t
-        for j in range(i0, i1):
-            if ht[j] > ta + 1e-300 and ht[j] < tb:
-                tb = ht[j]
-        va = history_value(h, ptr, ht, hv, ta)
-        vb = history_value(h, ptr, ht, hv, tb)
-        d = tb - ta
-        r0 += 0.5 * d * (va[0] + vb[0])
-        r1 += 0.5 * d * (va[1] + vb[1])
-        r2 += 0.5 * d * (va[2] + vb[2])
-        ta = tb
-    return r0, r1, r2
-
-
-@njit(cache=True)
-def history_rate(h, ptr, ht, hv, t):
-    """Slope (3,) of the piecewise-linear history at t (0 outside the table)."""
-    i0, i1 = ptr[h], ptr[h + 1]
-    if i1 - i0 == 1 or t < ht[i0] or t >= ht[i1 - 1]:
-        return 0.0, 0.0, 0.0
-    j = i0
-    while ht[j + 1] <= t:
-        j += 1
-    d = ht[j + 1] - ht[j]
-    return ((hv[j + 1, 0] - hv[j, 0]) / d, (hv[j + 1, 1] - hv[j, 1]) / d,
-            (hv[j + 1, 2] - hv[j, 2]) / d)
-
-
-@njit(cache=True)
-def motion(h, kind, ptr, ht, hv, t):
-    """Displacement and velocity of a prescribed motion (kind 0: displacement history,
-    kind 1: velocity history integrated from t = 0)."""
-    if kind == 0:
-        d = history_value(h, ptr, ht, hv, t)
-        v = history_rate(h, ptr, ht, hv, t)
-    else:
-        d = history_integral(h, ptr, ht, hv, t)
-        v = history_value(h, ptr, ht, hv, t)
-    return d, v
-
-
-@njit(cache=True)
-def tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
-               h_ptr, h_t, h_v, pos, vel):
-    """Current plane point and velocity of tool T into pos[T], vel[T]."""
-    if tool_mode[T] == 1:       # force controlled: rigid body along its normal
-        for i in range(3):
-            pos[T, i] = tool_p0[T, i] + tool_s[T] * tool_n[T, i]
-            vel[T, i] = tool_sdot[T] * tool_n[T, i]
-    elif tool_hist[T] >= 0:
-        d, v = motion(tool_hist[T], tool_hkind[T], h_ptr, h_t, h_v, t)
-        for i in range(3):
-            pos[T, i] = tool_p0[T, i] + d[i]
-            vel[T, i] = v[i]
-    else:
-        for i in range(3):
-            pos[T, i] = tool_p0[T, i]
-            vel[T, i] = 0.0
-
-
-@njit(cache=True)
-def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
-                   ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
-                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs):
-    """Penalty normal contact with Coulomb friction (elastic slip) on analytic planes.
-
-    The penalty per unit area of each node goes linearly in time from ``pr_k0`` at the
-    start of the coupling step ``ct_t[0]`` to ``pr_k1`` at its end ``ct_t[1]``; the
-    submodel sets pr_k1 = factor · K_d / L_d of the element under the node (its tangent
-    K_d in the material direction d closest to the tool normal, its length
-    L_d = 1/√(2 Σ_a (B̄_a·d)²) in that direction), so the penalty is scaled to the softest
-    material that touches and follows compaction stiffening one coupling step behind,
-    continuously. Within a step it does not depend on positions: the contact springs
-    are linear and symmetric. (Rejected after trying them: a penalty following the
-    element's tangent instantly couples the node to the element's other nodes through a
-    non-symmetric stiffness, which fluttered in a 4 × 4 stack; a penalty frozen per
-    coupling step jumps at every step; one relaxing with a lag of a few explicit steps
-    is a delayed stiffness, negative damping, and blew up.)
-    Tangential traction t_T ← t_T − k_t Δs_T (Δs_T relative tangential slip of the last
-    step, k_t = ratio·k), then returned to |t_T| ≤ min(μ p, τ_max): elastic slip is
-    |t_T|/k_t.
-    """
-    fcon[:] = 0.0
-    span = ct_t[1] - ct_t[0]
-    s_time = min(1.0, max(0.0, (t - ct_t[0]) / span)) if span > 0 else 1.0
-    for j in range(pr_node.shape[0]):
-        i = pr_node[j]
-        T = pr_tool[j]
-        k = pr_k0[j] + (pr_k1[j] - pr_k0[j]) * s_time
-        pr_k[j] = k
-        n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
-        g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
-             + (x[i, 2] - tool_pos[T, 2]) * n2)
-        omega2_pairs[j] = max(pr_k0[j], pr_k1[j]) * pr_area[j] / m_node[i]
-        if g >= 0.0:
-            pr_p[j] = 0.0
-            pr_tt[j, 0] = pr_tt[j, 1] = pr_tt[j, 2] = 0.0
-            pr_fc[j, 0] = pr_fc[j, 1] = pr_fc[j, 2] = 0.0
-            continue
-        p = -k * g
-        pr_p[j] = p
-        t0, t1, t2 = pr_tt[j, 0], pr_tt[j, 1], pr_tt[j, 2]
-        if update_friction:
-            kt = tool_ktr[T] * k
-            s0 = dt_step * (vhalf[i, 0] - tool_vel[T, 0])
-            s1 = dt_step * (vhalf[i, 1] - tool_vel[T, 1])
-            s2 = dt_step * (vhalf[i, 2] - tool_vel[T, 2])
-            t0 -= kt * s0
-            t1 -= kt * s1
-            t2 -= kt * s2
-        # keep it tangential, then the Coulomb / τ_max limit
-        tn = t0 * n0 + t1 * n1 + t2 * n2
-        t0, t1, t2 = t0 - tn * n0, t1 - tn * n1, t2 - tn * n2
-        lim = min(tool_mu[T] * p, tool_tau[T])
-        tm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        if tm > lim:
-            s = lim / tm
-            t0, t1, t2 = t0 * s, t1 * s, t2 * s
-        pr_tt[j, 0], pr_tt[j, 1], pr_tt[j, 2] = t0, t1, t2
-        a = pr_area[j]
-        pr_fc[j, 0] = a * (p * n0 + t0)
-        pr_fc[j, 1] = a * (p * n1 + t1)
-        pr_fc[j, 2] = a * (p * n2 + t2)
-        fcon[i, 0] += pr_fc[j, 0]
-        fcon[i, 1] += pr_fc[j, 1]
-        fcon[i, 2] += pr_fc[j, 2]
 
 
 #: largest growth of the explicit step from one coupling step to the next; within a coupling
@@ -219,16 +73,17 @@ PARALLEL_MIN_ELEMENTS = 4000
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+def _elements_parallel(x, cells, bbar, vol, gamma, gdir, frames, mat, phi0, mem_kind,
                        mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
-                       fe, sig, omega2, ehg, kdir, jac, work, node_ptr, node_ent, fint):
+                       fe, sig, omega2, ehg, kdir, jac, hg_q, hg_f, hg_k, node_ptr, node_ent,
+                       fint):
     # each element writes only its own rows of fe; nodes gather through the CSR map
     nbad = 0
     ehg_sum = 0.0
     for e in prange(cells.shape[0]):
-        element_point(e, x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind,
+        element_point(e, x, cells, bbar, vol, gamma, gdir, frames, mat, phi0, mem_kind,
                       mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef,
-                      rho, fe, sig, omega2, ehg, kdir, jac, work)
+                      rho, fe, sig, omega2, ehg, kdir, jac, hg_q, hg_f, hg_k)
         ehg_sum += ehg[e]
         if not jac[e] > 0.0:
             nbad += 1
@@ -245,26 +100,34 @@ def _elements_parallel(x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0,
 
 
 @njit(cache=True)
-def compute_forces(t, dt_step, update_friction, parallel, x, vhalf, m_node, el, ct, tools, hist,
-                   fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel):
-    """Element and contact forces at positions x and time t (tools moved to t)."""
-    (cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row, comp_kind,
-     comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, ehg, kdir, jac, work,
-     node_ptr, node_ent) = el
-    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
-     pr_k1, ct_t) = ct
-    (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
-     tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
-    h_ptr, h_t, h_v = hist
+def element_forces(x, el, omega2, fint):
+    """Element kernel on all elements of ``el`` (:class:`wcm_forming.state.Elements`) at
+    positions x: internal nodal forces fint, element state, ω² bounds; returns (number
+    of inverted elements, hourglass energy)."""
     # always the parfor-compiled kernel: even on one thread it runs about 2x faster than
     # the same loop compiled serially (measured 190 vs 400 ns per element; the parfor's
     # outlined loop body gets its array arguments marked noalias). The caller sets the
     # thread count (numba.set_num_threads is not cacheable inside compiled code):
     # see wcm_forming.submodel.FormingSubmodel._threads.
-    nbad, ehg_sum = _elements_parallel(
-        x, cells, bbar, vol, gamma, gdir, bsq, frames, mat, phi0, mem_kind, mem_row,
-        comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho, fe, sig, omega2,
-        ehg, kdir, jac, work, node_ptr, node_ent, fint)
+    return _elements_parallel(
+        x, el.cells, el.grad, el.volume, el.hourglass_vectors, el.grad_norms, el.frames,
+        el.material, el.phi0, el.membrane_kind, el.membrane_params, el.compaction_kind,
+        el.compaction_params, el.table_ptr, el.table_phi, el.table_p, el.table_slope,
+        el.hourglass_coef, el.density, el.corner_force, el.stress, omega2,
+        el.hourglass_energy, el.tangent, el.jacobian, el.hg_amplitude, el.hg_force,
+        el.hg_stiffness, el.node_ptr, el.node_entries, fint)
+
+
+@njit(cache=True)
+def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools, hist,
+                   fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel):
+    """Element and contact forces at positions x and time t (tools moved to t)."""
+    (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
+     pr_k1, ct_t) = ct
+    (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
+     tool_mu, tool_tau, tool_ktr, tool_press, tool_force) = tools
+    h_ptr, h_t, h_v = hist
+    nbad, ehg_sum = element_forces(x, el, omega2, fint)
     for T in range(tool_p0.shape[0]):
         tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
                    h_ptr, h_t, h_v, tool_pos, tool_vel)
@@ -361,18 +224,17 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
     """Advance from t to t_end; returns (status, t). See the module docstring.
 
     ``ctrl`` = (safety factor, fixed step or 0, mass damping α, energy tolerance, time
-    tolerance, parallel element kernel 1/0). ``st`` is the float state (energies, last
-    steps); ``out_int[0]`` gets the offending element or node on failure.
+    tolerance). ``st`` is the float state (energies, last steps); ``out_int[0]`` gets the
+    offending element or node on failure.
     """
     safety, fixed_dt, alpha, etol, ttol = ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4]
-    parallel = ctrl[5] > 0.5
     (bc_node, bc_comp, bc_hist, bc_hkind, bcf_node, bcf_hist, bcf_share) = bc
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
      pr_k1, ct_t) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
-     tool_mu, tool_tau, tool_ktr, tool_fext, tool_force) = tools
+     tool_mu, tool_tau, tool_ktr, tool_press, tool_force) = tools
     h_ptr, h_t, h_v = hist
-    jac = el[23]
+    jac = el.jacobian
     nn = x.shape[0]
     nt = tool_p0.shape[0]
     ftot = np.zeros((nn, 3))
@@ -437,7 +299,7 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
         ahead = 0.0
         for T in range(nt):
             if tool_mode[T] == 1:
-                fpress = history_value(tool_fext[T], h_ptr, h_t, h_v, t)[0]
+                fpress = history_value(tool_press[T], h_ptr, h_t, h_v, t)[0]
                 fn = (tool_force[T, 0] * tool_n[T, 0] + tool_force[T, 1] * tool_n[T, 1]
                       + tool_force[T, 2] * tool_n[T, 2])
                 tool_acc[T] = (fpress - fn) / tool_mass[T] - alpha * tool_sdot[T]
@@ -484,9 +346,8 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
         st[S_DT_MIN] = min(st[S_DT_MIN], dt)
         st[S_DT_MAX] = max(st[S_DT_MAX], dt)
         st[S_STEPS] += 1
-        nbad, ehg_sum = compute_forces(t, dt, True, parallel, x, vhalf, m_node, el, ct, tools,
-                                       hist, fint, fcon, omega2, omega2_pairs, tool_pos,
-                                       tool_vel)
+        nbad, ehg_sum = compute_forces(t, dt, True, x, vhalf, m_node, el, ct, tools, hist,
+                                       fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel)
         # failure checks: inverted elements, non-finite values, energy blow-up
         if nbad > 0:
             for e in range(jac.shape[0]):

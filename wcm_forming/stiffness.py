@@ -42,10 +42,10 @@ def _pk1(k, phi0e, f, mem_kind, mem_row, comp_kind, comp_row, tab_ptr, tab_x, ta
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def element_stiffness(x, cells, bmat, vol, gamma, frames, mat, phi0, mem_kind, mem_row,
-                      comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, work, ke):
+                      comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, hg_k, ke):
     """Element tangents ke (m, 24, 24), rows/columns (node a, component i) → 3a + i.
 
-    ``work[:, 39:42]`` holds the frozen hourglass stiffnesses k_d (see
+    ``hg_k`` (m, 3) holds the frozen hourglass stiffnesses k_d (see
     :func:`wcm_forming.element.element_point`).
     """
     for e in prange(cells.shape[0]):
@@ -95,7 +95,7 @@ def element_stiffness(x, cells, bmat, vol, gamma, frames, mat, phi0, mem_kind, m
             # Σ_d k_d d⊗d, d the reference material axes (rows of frames[e])
             D = np.zeros((3, 3))
             for d in range(3):
-                kd = work[e, 39 + d]
+                kd = hg_k[e, d]
                 for i in range(3):
                     for j in range(3):
                         D[i, j] += kd * frames[e, d, i] * frames[e, d, j]

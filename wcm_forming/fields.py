@@ -1,0 +1,123 @@
+"""The fields the forming submodel publishes, and the volumes they need.
+
+:func:`declare_fields` declares them in the registry (once, before any set-up);
+:func:`publish_fields` computes and publishes them from the submodel's state: positions,
+displacement, velocity, fiber volume content φ = φ0 V0/V, the current material frame,
+the volume rate of the nodal volumes, log strains along the material directions, the
+in-plane shear angle, Cauchy stress, tangent moduli, and the contact pressure and
+tangential traction per node. :func:`gauss_volumes` integrates the element and nodal
+volumes ∫ N_a dv that φ and the flow's control volumes see.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from wcm_core import hexgeom
+
+#: (name, location, shape, unit, description) of every published field
+FIELDS = (
+    ("coordinates", "node", (3,), "mm", "Current node positions"),
+    ("displacement", "node", (3,), "mm", "Skeleton displacement"),
+    ("velocity", "node", (3,), "mm/s", "Skeleton velocity"),
+    ("fiber_volume_content", "element", (), "1", "φ = φ0 V0/V"),
+    ("material_frame", "element", (3, 3), "1",
+     "Current material frame: rows fiber a, perpendicular b, normal n"),
+    ("volume_rate", "node", (), "mm^3/s",
+     "d/dt ∫ N_a dv over the last coupling step (flow source)"),
+    ("strain_fiber", "element", (), "1", "Log strain along the fiber, ln|F a0|"),
+    ("strain_perpendicular", "element", (), "1",
+     "Log strain along the in-plane perpendicular, ln|F b0|"),
+    ("strain_shear", "element", (), "rad", "In-plane shear angle: π/2 − angle(F a0, F b0)"),
+    ("strain_thickness", "element", (), "1", "Log thickness strain ln λ3, λ3 = 1/|F⁻ᵀ n0|"),
+    ("stress", "element", (3, 3), "MPa", "Cauchy (effective) stress"),
+    ("tangent_modulus", "element", (3,), "MPa",
+     "Current tangent stiffness along the material axes a, b, n (the drained stiffness a "
+     "fixed-stress coupling needs)"),
+    ("contact_pressure", "node", (), "MPa", "Tool contact pressure"),
+    ("contact_shear", "node", (3,), "MPa", "Tool tangential traction"),
+)
+
+
+def declare_fields(registry, section):
+    """Declare every field of :data:`FIELDS` as provided by ``section``."""
+    for name, where, shape, unit, doc in FIELDS:
+        registry.declare(name, where, shape, unit, section, doc)
+
+
+def publish_fields(model):
+    """Publish the fields of the submodel's current state (positions ``model.x``,
+    element state, contact state, ``model.volume_rate``, element volumes
+    ``model.vol_e``)."""
+    reg, s, mesh = model.registry, model.section, model.mesh
+    F = np.einsum("mai,maj->mij", model.x[mesh.cells], model.bbar)
+    fr = mesh.frames
+    a = np.einsum("mij,mj->mi", F, fr[:, 0])
+    b = np.einsum("mij,mj->mi", F, fr[:, 1])
+    J = np.linalg.det(F)
+    cof = J[:, None, None] * np.linalg.inv(F).transpose(0, 2, 1)
+    nvec = np.einsum("mij,mj->mi", cof, fr[:, 2])
+    la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
+    lam3 = J / np.linalg.norm(nvec, axis=1)
+    an = a / la[:, None]
+    nn = nvec / np.linalg.norm(nvec, axis=1)[:, None]
+    frame = np.stack([an, np.cross(nn, an), nn], axis=1)
+    cosg = np.einsum("mi,mi->m", a, b) / (la * lb)
+    reg.publish("coordinates", model.x.copy(), s)
+    reg.publish("displacement", model.x - model.X, s)
+    reg.publish("velocity", model.vhalf.copy(), s)
+    reg.publish("fiber_volume_content", model.phi0 * model.vol0 / model.vol_e, s)
+    reg.publish("material_frame", frame, s)
+    reg.publish("volume_rate", model.volume_rate.copy(), s)
+    reg.publish("strain_fiber", np.log(la), s)
+    reg.publish("strain_perpendicular", np.log(lb), s)
+    reg.publish("strain_shear", np.pi / 2 - np.arccos(np.clip(cosg, -1, 1)), s)
+    reg.publish("strain_thickness", np.log(lam3), s)
+    reg.publish("stress", model.sig.copy(), s)
+    reg.publish("tangent_modulus", model.kdir.copy(), s)
+    ct = model.ct
+    pres = np.zeros(mesh.n_nodes)
+    shear = np.zeros((mesh.n_nodes, 3))
+    np.add.at(pres, ct.pair_node, ct.pair_pressure)
+    nrm = model.tools_arr.tool_normal[ct.pair_tool]
+    # the pair force over its area, less the normal pressure: the tangential traction
+    tt = ct.pair_force / ct.pair_area[:, None] - ct.pair_pressure[:, None] * nrm
+    np.add.at(shear, ct.pair_node, tt)
+    reg.publish("contact_pressure", pres, s)
+    reg.publish("contact_shear", shear, s)
+
+
+#: shape functions and their ξ-derivatives at the 2×2×2 Gauss points (weights 1)
+GAUSS_N = np.ascontiguousarray(hexgeom.shape_functions(hexgeom.GAUSS2))
+GAUSS_DN = np.ascontiguousarray(hexgeom.shape_gradients(hexgeom.GAUSS2))
+
+
+@njit(cache=True)
+def gauss_volumes(x, cells, gn, gdn, vol_e, vol_n):
+    """Element volumes and nodal volumes ∫ N_a dv on positions x (2×2×2 Gauss, exact for
+    trilinear hexahedra): what the flow's control volumes see."""
+    vol_n[:] = 0.0
+    for e in range(cells.shape[0]):
+        ve = 0.0
+        for q in range(8):
+            j00 = j01 = j02 = j10 = j11 = j12 = j20 = j21 = j22 = 0.0
+            for a in range(8):
+                n = cells[e, a]
+                x0, x1, x2 = x[n, 0], x[n, 1], x[n, 2]
+                d0, d1, d2 = gdn[q, a, 0], gdn[q, a, 1], gdn[q, a, 2]
+                j00 += x0 * d0
+                j01 += x0 * d1
+                j02 += x0 * d2
+                j10 += x1 * d0
+                j11 += x1 * d1
+                j12 += x1 * d2
+                j20 += x2 * d0
+                j21 += x2 * d1
+                j22 += x2 * d2
+            det = (j00 * (j11 * j22 - j12 * j21) + j01 * (j12 * j20 - j10 * j22)
+                   + j02 * (j10 * j21 - j11 * j20))
+            ve += det
+            for a in range(8):
+                vol_n[cells[e, a]] += gn[q, a] * det
+        vol_e[e] = ve

@@ -1,0 +1,159 @@
+"""Contact of the implicit integrator: return mapping from the step start, and the
+equations of the force-controlled tools.
+
+:func:`contact_forces` evaluates the penalty planes at positions x with the tangential
+traction by return mapping from the step start (regularised stick, then the Coulomb /
+τ_max limit; see :mod:`wcm_forming.implicit`) and the consistent 3 × 3 stiffness of
+every pair. A force-controlled tool adds its travel s along the normal as an unknown
+with the equation (force of the tool on the stack)·n = F(t): :func:`tool_residual`
+and :func:`tool_blocks` give that equation and its couplings.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.sparse as sp
+from numba import njit
+
+from wcm_core.errors import RunError
+
+from .explicit_contact import tool_positions
+
+
+@njit(cache=True)
+def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu, tool_tau,
+                   tool_ktr, pos1, dpos, pr_tt, pr_p, pr_fc, fcon, kc):
+    """Penalty contact and friction by return mapping from the step start (module doc).
+
+    Writes the tractions (pr_p, pr_tt), pair forces pr_fc, nodal forces fcon and the
+    3 × 3 stiffness kc = −∂f/∂x of every pair.
+    """
+    fcon[:] = 0.0
+    kc[:] = 0.0
+    for j in range(pr_node.shape[0]):
+        i, T = pr_node[j], pr_tool[j]
+        n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
+        nv = (n0, n1, n2)
+        g = ((x[i, 0] - pos1[T, 0]) * n0 + (x[i, 1] - pos1[T, 1]) * n1
+             + (x[i, 2] - pos1[T, 2]) * n2)
+        if g >= 0.0:
+            pr_p[j] = 0.0
+            for c in range(3):
+                pr_tt[j, c] = 0.0
+                pr_fc[j, c] = 0.0
+            continue
+        k, A = pr_k[j], pr_area[j]
+        kt = tool_ktr[T] * k
+        p = -k * g
+        t = np.empty(3)
+        for c in range(3):
+            t[c] = tt0[j, c] - kt * ((x[i, c] - x0[i, c]) - dpos[T, c])
+        tn = t[0] * n0 + t[1] * n1 + t[2] * n2
+        for c in range(3):
+            t[c] -= tn * nv[c]
+        tm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
+        lim = min(tool_mu[T] * p, tool_tau[T])
+        for a in range(3):
+            for b in range(3):
+                kc[j, a, b] = A * k * nv[a] * nv[b]
+        if tm <= lim:
+            for a in range(3):
+                for b in range(3):
+                    kc[j, a, b] += A * kt * ((1.0 if a == b else 0.0) - nv[a] * nv[b])
+        else:
+            sc = lim / tm
+            e = t / tm
+            for a in range(3):
+                for b in range(3):
+                    kc[j, a, b] += A * kt * sc * ((1.0 if a == b else 0.0) - nv[a] * nv[b]
+                                                  - e[a] * e[b])
+            if tool_mu[T] * p < tool_tau[T]:       # Coulomb branch: lim = μ p(x)
+                for a in range(3):
+                    for b in range(3):
+                        kc[j, a, b] += A * tool_mu[T] * k * e[a] * nv[b]
+            for c in range(3):
+                t[c] *= sc
+        pr_p[j] = p
+        for c in range(3):
+            pr_tt[j, c] = t[c]
+            pr_fc[j, c] = A * (p * nv[c] + t[c])
+            fcon[i, c] += pr_fc[j, c]
+
+
+def touch(x, ct, tools, hist, ftools, s, fpress, t):
+    """Move every force-controlled tool that touches no node at x onto the stack: by its
+    smallest gap plus the penetration F/Σ kA of all its nodes engaged (without inertia a
+    tool out of contact has no equilibrium). Updates the travels ``s`` in place (and the
+    tools' travel to s); returns True if one moved."""
+    moved = False
+    for c, T in enumerate(ftools):
+        sel = np.flatnonzero(ct.pair_tool == T)
+        if not len(sel) or fpress[c] <= 0.0:
+            continue
+        nrm = tools.tool_normal[T]
+        tools.tool_travel[T] = s[c]
+        pos = tool_positions(tools, hist, t)[T]
+        gap = (x[ct.pair_node[sel]] - pos) @ nrm
+        if gap.min() < 0.0:
+            continue
+        ka = float(np.sum(ct.pair_penalty_end[sel] * ct.pair_area[sel]))
+        s[c] += gap.min() + fpress[c] / ka
+        moved = True
+    return moved
+
+
+def tool_residual(ct, tools, ftools, fpress, tool_fluid):
+    """(force of each force-controlled tool on the stack: contact + resin)·n − F, N.
+
+    Parameters
+    ----------
+    ct, tools : ContactPairs, Tools
+        After :func:`contact_forces` at the current iterate.
+    ftools : ndarray
+        Indices of the force-controlled tools.
+    fpress : ndarray
+        Their press force F at the step end.
+    tool_fluid : ndarray (n_tools, 3)
+        Resin part of the force each tool exerts on the stack.
+    """
+    out = np.empty(len(ftools))
+    for k, T in enumerate(ftools):
+        f = ct.pair_force[ct.pair_tool == T].sum(axis=0) + tool_fluid[T]
+        out[k] = float(f @ tools.tool_normal[T]) - fpress[k]
+    return out
+
+
+def tool_blocks(ct, tools, ftools, kc, n_nodes, names, t):
+    """Couplings of the tool travels: ∂r/∂s (3n × k), ∂r_T/∂x (k × 3n), ∂r_T/∂s (k × k).
+
+    A pair's force depends on x − s n (gap and slip), so ∂f/∂s = kc n with kc = −∂f/∂x
+    the pair stiffness of :func:`contact_forces`. ``names`` are the tool names, ``t`` the
+    step end (for the error of a tool that touches nothing).
+    """
+    k = len(ftools)
+    n3 = 3 * n_nodes
+    rows, cols, vals = [], [], []
+    rows2, cols2, vals2 = [], [], []
+    kss = np.zeros((k, k))
+    for c, T in enumerate(ftools):
+        nrm = tools.tool_normal[T]
+        for j in np.flatnonzero(ct.pair_tool == T):
+            i = ct.pair_node[j]
+            kn = kc[j] @ nrm                 # ∂f_j/∂s
+            rows += list(3 * i + np.arange(3))
+            cols += [c] * 3
+            vals += list(-kn)                # r = f_int − f_con − ...: ∂r/∂s = −∂f/∂s
+            rows2 += [c] * 3
+            cols2 += list(3 * i + np.arange(3))
+            vals2 += list(-(kc[j].T @ nrm))   # ∂(n·f_j)/∂x_i = −kcᵀ n
+            kss[c, c] += float(nrm @ kn)
+        if not kss[c, c] > 0.0:
+            name = names[T]
+            raise RunError(f"forming (implicit): the force-controlled tool '{name}' "
+                           f"touches no node at t = {t:.6g} s: its travel is undetermined "
+                           "in a quasi-static solve (no inertia); start it in contact or "
+                           "use the explicit integrator", {"tool": name, "t": t})
+    return (sp.csr_matrix((vals, (rows, cols)), shape=(n3, k)),
+            sp.csr_matrix((vals2, (rows2, cols2)), shape=(k, n3)), sp.csr_matrix(kss))

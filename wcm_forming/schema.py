@@ -1,0 +1,232 @@
+"""The forming sections of a scene: their schema and the checks of their input.
+
+``[forming]`` (:data:`SCHEMA`), ``[materials.NAME]`` (:data:`MATERIAL`), ``[[tools]]``
+(:data:`TOOL`) and ``[[boundary]]`` (:data:`BOUNDARY`), with the checks that need
+only the section (``check=`` of each schema) and :func:`scene_problems`, the checks
+that need the mesh (regions, tool planes, contradictory boundary conditions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from wcm_core.errors import SceneError
+from wcm_core.plugins import compaction_laws, friction_laws, membrane_laws
+from wcm_core.schema import Bool, Choice, Float, History, Int, Named, Region, Section, Str, Vector
+
+from .contact import tool_plane, tool_region
+from .law_kernels import make_laws, material_of_elements
+
+
+def _forming_check(p, path):
+    ms = p["mass_scaling"]
+    if ms["type"] != "none" and ms["target_dt"] is None:
+        return [(f"{path}.mass_scaling.target_dt", f"required with type = \"{ms['type']}\"")]
+    return []
+
+
+def _tool_check(t, path):
+    problems = []
+    given = [k for k in ("velocity", "displacement", "force") if t[k] is not None]
+    if len(given) > 1:
+        problems.append((path, f"give at most one of velocity, displacement, force; got "
+                               f"{', '.join(given)}"))
+    if t["force"] is not None and t["mass"] is None:
+        problems.append((f"{path}.mass", "required for a force-controlled tool (the tool "
+                                         "moves as a rigid body with this mass)"))
+    if (t["side"] is None) == (t["region"] is None):
+        problems.append((path, "give exactly one of 'side' or 'region' (the stack surface "
+                               "the tool touches)"))
+    if t["normal"] is not None and np.linalg.norm(t["normal"]) == 0:
+        problems.append((f"{path}.normal", "the normal must not be zero"))
+    return problems
+
+
+def _boundary_check(b, path):
+    problems = []
+    moving = [k for k in ("velocity", "displacement") if b[k] is not None]
+    if len(moving) > 1:
+        problems.append((path, "give at most one of velocity or displacement"))
+    if (b["fix"] or b["pin"]) and moving:
+        problems.append((path, "a region cannot be both held (fix/pin) and moved: use "
+                               "two [[boundary]] entries on different components"))
+    if not (b["fix"] or b["pin"] or moving or b["force"] is not None):
+        problems.append((path, "nothing to do: give fix, pin, velocity, displacement or "
+                               "force"))
+    return problems
+
+
+_COMP = Choice(("x", "y", "z"), doc="component")
+
+MATERIAL = Section({
+    "region": Region("all", "Element set (or region) the material applies to; later "
+                     "materials win where regions overlap."),
+    "density": Float(1.8e-9, "Density of the dry fabric skeleton.", "t/mm³", gt=0),
+    "membrane": Named(membrane_laws, "udncf", "Membrane (in-plane, shear, fiber) law: "
+                      "\"udncf\", \"linear-elastic\", \"orthotropic-elastic\"."),
+    "compaction": Named(compaction_laws, None, "Transverse compaction law: "
+                        "\"kit-exponential\", \"power-law\", \"table\"; absent: none for the "
+                        "elastic laws, kit-exponential (Table 1) for udncf."),
+}, "A skeleton material.")
+
+TOOL = Section({
+    "name": Str(doc="Name of the tool (history columns forming.NAME.*)."),
+    "kind": Choice(("plane",), "plane", "Tool shape: an analytic rigid plane."),
+    "side": Region(None, "Stack surface (face region) the tool touches."),
+    "region": Region(None, "Same as side: the region whose nodes may touch the tool."),
+    "point": Vector(3, None, "A point of the plane at t = 0; absent: touching the surface.",
+                    "mm"),
+    "normal": Vector(3, None, "Plane normal pointing from the tool into the stack; absent: "
+                     "opposite to the surface's outward normal."),
+    "velocity": History(3, None, "Prescribed tool velocity.", "mm/s"),
+    "displacement": History(3, None, "Prescribed tool displacement from its t = 0 position.",
+                            "mm"),
+    "force": History(1, None, "Press force along the normal (force control).", "N"),
+    "mass": Float(None, "Mass of a force-controlled tool.", "t", gt=0),
+    "friction": Named(friction_laws, "frictionless", "Friction law: \"coulomb\" "
+                      "{coefficient, tau_max} or \"frictionless\"."),
+}, "A rigid tool.", check=_tool_check)
+
+BOUNDARY = Section({
+    "region": Region(doc="Region (face, node set, element set) the condition applies to."),
+    "fix": Bool(False, "Hold all three components at their reference position."),
+    "pin": Vector(None, [], "Components held at their reference position.", item=_COMP,
+                  min_length=0),
+    "components": Vector(None, ["x", "y", "z"], "Components a velocity or displacement "
+                         "history prescribes.", item=_COMP),
+    "velocity": History(3, None, "Prescribed velocity.", "mm/s"),
+    "displacement": History(3, None, "Prescribed displacement.", "mm"),
+    "force": History(3, None, "Total force on the region, shared equally by its nodes.", "N"),
+}, "A boundary condition.", check=_boundary_check)
+
+SCHEMA = Section({
+    "integrator": Choice(("explicit", "implicit"), "explicit", "Time integrator: "
+                         "\"explicit\" central differences (sub-cycling inside each "
+                         "coupling step) or \"implicit\" quasi-static Newton (load steps "
+                         "set by accuracy; no inertia, damping or mass scaling)."),
+    "implicit": Section({
+        "rtol": Float(1e-8, "Newton converges when |r| ≤ rtol·F + atol on the free "
+                      "components, F = |f_int| + |f_contact| + |f_ext| + |reactions|.",
+                      "1", gt=0),
+        "atol": Float(1e-10, "Absolute part of the Newton tolerance.", "N", ge=0),
+        "max_iterations": Int(25, "Newton iterations per load step before a cut-back.",
+                              ge=1),
+        "line_search": Int(8, "Largest number of step halvings of the backtracking line "
+                           "search.", ge=0),
+        "solver": Choice(("auto", "direct", "amg"), "auto", "Newton correction: sparse "
+                         "direct (SuperLU), AMG-preconditioned CG/GMRES (pyamg smoothed "
+                         "aggregation), or direct up to direct_max_dofs unknowns."),
+        "direct_max_dofs": Int(30000, "Largest system solved directly with solver = "
+                               "\"auto\".", ge=1),
+        "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-Krylov solve.", "1", gt=0),
+        "step": Section({
+            "initial": Float(None, "First load step (default: the coupling step).", "s",
+                             gt=0),
+            "min": Float(1e-8, "Smallest load step; a Newton failure below it stops the "
+                         "run.", "s", gt=0),
+            "growth": Float(1.5, "Growth of the load step after easy convergence.", gt=1),
+            "target_iterations": Int(6, "The load step grows after at most this many "
+                                     "Newton iterations.", ge=1),
+            "cutback": Float(0.25, "Cut-back factor when Newton fails (the load step is "
+                             "repeated).", gt=0, lt=1),
+        }, "Adaptive load steps inside a coupling step."),
+    }, "Implicit quasi-static integrator (integrator = \"implicit\")."),
+    "safety_factor": Float(0.8, "Fraction of the computed stable step used (> 1 only to "
+                           "demonstrate instability).", "1", gt=0, le=2),
+    "time_step": Float(None, "Fixed explicit step instead of the stable limit "
+                       "(verification only).", "s", gt=0),
+    "mass_scaling": Section({
+        "type": Choice(("none", "uniform", "selective"), "none", "Uniform: one density "
+                       "factor for all; selective: only elements below the target step."),
+        "target_dt": Float(None, "Target explicit step.", "s", gt=0),
+    }, "Mass scaling, updated at every coupling step (mass is only added; reported)."),
+    "hourglass": Section({
+        "stiffness": Float(0.05, "Hourglass stiffness coefficient c_hg (Flanagan–Belytschko "
+                           "stiffness form, relative to the element's tangent).", "1",
+                           ge=0, le=1),
+    }, "Hourglass control of the one-point element."),
+    "contact": Section({
+        "penalty": Float(10.0, "Penalty factor: contact stiffness per area = penalty × "
+                         "tangent / element length of the touching element.", "1", gt=0),
+    }, "Penalty contact."),
+    "damping": Float(0.0, "Mass-proportional damping α (quasi-static runs).", "1/s", ge=0),
+    "energy_tolerance": Float(0.5, "Stop when the energy balance error exceeds this fraction "
+                              "of the largest energy (the signature of instability).", "1",
+                              gt=0),
+    "parallel": Bool(True, "Run the element kernel on numba's threads for meshes of 4000 "
+                     "elements or more (NUMBA_NUM_THREADS sets their number); false on a "
+                     "busy machine, where a parallel launch can cost milliseconds."),
+    "max_steps_per_coupling_step": Int(20_000_000, "Explicit steps allowed per coupling "
+                                       "step.", ge=1),
+}, "Forming: explicit solid mechanics of the fabric stack.", check=_forming_check)
+
+
+def scene_problems(materials, tools, boundary, mesh):
+    """Mesh-dependent checks of the forming input: ``[(key, message)]``."""
+    problems = []
+    try:
+        make_laws(materials)
+    except SceneError as exc:
+        problems += exc.problems
+    if not materials:
+        problems.append(("materials", "forming needs at least one [materials.NAME]"))
+    else:
+        mat = material_of_elements(materials, mesh)
+        if np.any(mat < 0):
+            e = np.flatnonzero(mat < 0)
+            problems.append(("materials", f"{e.size} element(s) have no material (first: "
+                                          f"element {e[0]}); give a material with "
+                                          f"region = \"all\" or cover every element"))
+    size = np.ptp(mesh.points, axis=0).max()
+    for i, tool in enumerate(tools):
+        path = f"tools[{i}]"
+        region = tool_region(tool)
+        if not mesh.has_region(region):
+            continue        # reported by the core's region check
+        if len(mesh.region_faces(region)) == 0:
+            problems.append((f"{path}.side", f"region '{region}' has no boundary faces "
+                                             "for the tool to touch"))
+            continue
+        if tool["normal"] is None:
+            q = mesh.points[mesh.region_faces(region)]
+            mean = np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]).sum(axis=0)
+            total = np.linalg.norm(np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]),
+                                   axis=1).sum()
+            if np.linalg.norm(mean) < 0.5 * total:
+                problems.append((f"{path}.normal", f"region '{region}' is not a flat side "
+                                                   "of the stack: give the tool's normal"))
+                continue
+        p, n = tool_plane(mesh, tool)
+        gap = (mesh.points - p) @ n
+        if gap.min() < -1e-9 * size:
+            problems.append((path, f"tool '{tool['name']}' is inside the stack at t = 0 "
+                                   f"(penetration {-gap.min():.4g} mm at node "
+                                   f"{int(np.argmin(gap))}); place its plane on or "
+                                   f"outside the stack surface"))
+    names = [t["name"] for t in tools]
+    for name in {n for n in names if names.count(n) > 1}:
+        problems.append(("tools", f"tool name '{name}' is used twice"))
+    # holding a component twice is fine; moving it and anything else is contradictory
+    held = {}
+    for i, b in enumerate(boundary):
+        if not mesh.has_region(b["region"]):
+            continue
+        hold = set(b["pin"]) | ({"x", "y", "z"} if b["fix"] else set())
+        move = set(b["components"]) if (b["velocity"] is not None
+                                        or b["displacement"] is not None) else set()
+        clash = None
+        for node in mesh.region_nodes(b["region"]):
+            for c, moving in [(c, False) for c in hold] + [(c, True) for c in move]:
+                key = (int(node), c)
+                old = held.get(key)
+                if old is not None and old[0] != i and (moving or old[1]):
+                    clash = (c, int(node), old[0])
+                held[key] = (i, moving or (old is not None and old[1]))
+            if clash:
+                break
+        if clash:
+            c, node, j = clash
+            problems.append((f"boundary[{i}]", f"component {c} of node {node} is also "
+                             f"prescribed by boundary[{j}] and one of them moves it "
+                             "(contradictory conditions)"))
+    return problems
