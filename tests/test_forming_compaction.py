@@ -2,7 +2,8 @@
 
 A laterally confined 6-ply stack (one element per ply, 10 × 10 mm) is pressed by a punch
 moving along a smooth ramp; the plate is fixed. With no lateral strain, the Cauchy
-stress σ33 must equal the law p(φ) at φ = φ0 h0/h (DESIGN §2.1), both inside every
+stress σ33 must equal the law p(φ) at φ = φ0 h0/h (the element's compaction term is built
+to give exactly that in laterally confined compaction), both inside every
 element (constitutive exactness) and as the tool reaction over the area (the whole
 explicit model: contact, dynamics, mass scaling), within 0.5 % (issue 4).
 """
@@ -32,8 +33,10 @@ def compaction_run(request):
     return (request.param, *run_compaction(spec, phi0, travel))
 
 
-def test_law_values_of_the_source():
-    """σ is the integral of the tangent C33(ε) of Table 1 (DESIGN §2.2 reading)."""
+def test_law_values_of_table_1():
+    """σ is the integral of the tangent C33(ε) of Table 1 of "Towards numerical prediction
+    of flow-induced fiber displacements during wet compression molding (WCM)" (KIT), read
+    as a tangent stiffness over the nominal strain."""
     law = law_of({"law": "kit-exponential"})
 
     def c33(e):
@@ -42,7 +45,7 @@ def test_law_values_of_the_source():
     for eps in (0.05, 0.5, 0.70, 0.75, 0.80, 0.85):
         ref, _ = quad(c33, 0.0, eps, points=[0.113], limit=200, epsabs=1e-14)
         assert float(law.stress_of_strain(eps)) == pytest.approx(ref, rel=1e-9)
-    # DESIGN quotes σ(0.70) ≈ 0.024, σ(0.75) ≈ 0.15, σ(0.80) ≈ 0.98 MPa as rough figures;
+    # rough figures of this reading: σ(0.70) ≈ 0.024, σ(0.75) ≈ 0.15, σ(0.80) ≈ 0.98 MPa;
     # the formula gives 0.0249, 0.153, 0.956 (3.6 %, 2 %, 2.6 % off those rounded values)
     sig = law.stress_of_strain(np.array([0.70, 0.75, 0.80]))
     assert sig == pytest.approx([0.0249054, 0.152841, 0.956436], rel=1e-5)

@@ -5,7 +5,8 @@ compression) as a function of the fiber volume content φ, measured from its own
 reference (loose-stack) fiber volume content ``phi_ref``. The element evaluates the
 law at φ = φ0 / λ3, where λ3 is the current thickness stretch of the element
 relative to the mesh and φ0 the initial fiber volume content of ``[preform]``; a stack
-that starts at φ0 > φ_ref therefore starts pre-strained, carrying p(φ0) (DESIGN §2.2).
+that starts at φ0 > φ_ref therefore starts pre-strained, carrying p(φ0): the preform of
+a scene is usually compacted beyond the loose stack the law was measured from.
 
 Laws are registered in :data:`wcm_core.plugins.compaction_laws`. The built-in laws are
 evaluated inside the numba element kernel through a kind code and a parameter row;
@@ -74,14 +75,16 @@ class CompactionLaw:
 
 @compaction_laws.register("kit-exponential")
 class KitExponential(CompactionLaw):
-    """Exponential UD-NCF law of the source (Table 1), read as DESIGN §2.2 explains.
+    """Exponential UD-NCF compaction law of Table 1 of "Towards numerical prediction of
+    flow-induced fiber displacements during wet compression molding (WCM)" (KIT).
 
     Tangent stiffness C33(ε) = E0 for ε ≤ ε0 and E0 + a0·exp(εI(ε − εII) + εIII) above;
     ``stiffness = "tangent"`` integrates it, p = E0 ε + (a0/εI) e^εIII
     [e^(εI(ε−εII)) − e^(εI(ε0−εII))] for ε > ε0; ``"secant"`` reads C33 as a secant,
     p = C33(ε)·ε. The strain is nominal, ε = 1 − φ_ref/φ (default; local power-law
-    exponent εI(1 − ε) ≈ 9 at ε = 0.75), or logarithmic, ε = ln(φ/φ_ref). The printed
-    equation of the source is garbled: this is a reading, not a quotation. Below
+    exponent εI(1 − ε) ≈ 9 at ε = 0.75), or logarithmic, ε = ln(φ/φ_ref). The equation
+    as printed in that publication is garbled: this is a reading (tangent stiffness,
+    nominal strain; the other readings are switchable), not a quotation. Below
     ε = 0 (looser than φ_ref) the law continues with its initial slope E0.
     """
 
