@@ -57,17 +57,19 @@ def press_scene(integrator):
     return scene
 
 
-@pytest.mark.parametrize("integrator,rel,rel_work", [("implicit", 1e-9, 1e-9),
-                                                     ("explicit", 5e-3, 1e-3)])
-def test_applied_force_from_a_plugin_loads_the_skeleton(integrator, rel, rel_work):
+@pytest.mark.parametrize("integrator", ["implicit", "explicit"])
+def test_applied_force_from_a_plugin_loads_the_skeleton(integrator):
+    """Measured: both at the exact stretch to 6e-12, the work F·u to 1e-13."""
     sim, res = run_steps(press_scene(integrator))
     assert res.summary["status"] == "completed"
     f = forming(sim)
     lam = brentq(lambda lam: BLOCK_E * lam * (1 - lam**2) / 2 - FORCE / AREA, 0.9, 1.0)
     top = sim.mesh.node_sets["top"]
     u_top = -(f.x[top, 2] - f.X[top, 2]).mean()
-    print(f"{integrator}: top {u_top:.8f} mm, exact {BLOCK_H * (1 - lam):.8f} mm")
-    assert u_top == pytest.approx(BLOCK_H * (1 - lam), rel=rel)
+    print(f"{integrator}: top {u_top:.8f} mm, exact {BLOCK_H * (1 - lam):.8f} mm, relative "
+          f"error {u_top / (BLOCK_H * (1 - lam)) - 1:.2e}")
+    assert u_top == pytest.approx(BLOCK_H * (1 - lam), rel=3e-11)
     # a constant load works F·u (the fixed bottom does none): it is in the balance
     s = res.summary["submodels"]["forming"]
-    assert s["energies"]["external_work"] == pytest.approx(FORCE * u_top, rel=rel_work)
+    print(f"external work / F u - 1 = {s['energies']['external_work'] / (FORCE * u_top) - 1:.2e}")
+    assert s["energies"]["external_work"] == pytest.approx(FORCE * u_top, rel=1e-11)

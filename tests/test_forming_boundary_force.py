@@ -65,7 +65,7 @@ def svk_stretch(nominal_stress):
     return lam
 
 
-@pytest.mark.parametrize("force", [0.01, 0.1])
+@pytest.mark.parametrize("force", [pytest.param(0.01, marks=pytest.mark.slow), 0.1])
 def test_force_loaded_element_settles_with_a_closed_energy_balance(force):
     """The bug report's element: settles at F L/(E A) (at 0.1 N the large-strain law is
     1.5 % stiffer: compared with its exact stretch), the external work is F u, the

@@ -71,6 +71,7 @@ def compaction_runs():
     return compaction_rows(scene), compaction_rows(implicit(scene))
 
 
+@pytest.mark.slow
 def test_dry_compaction_matches_explicit_and_the_law(compaction_runs):
     (ex_rows, ex_res), (im_rows, im_res) = compaction_runs
     np.testing.assert_allclose(ex_rows[:, 0], im_rows[:, 0])
@@ -84,7 +85,7 @@ def test_dry_compaction_matches_explicit_and_the_law(compaction_runs):
     diff = np.abs(im_rows[big, 1] / ex_rows[big, 1] - 1.0)
     print(f"compaction: implicit vs explicit punch force, max {diff.max():.2e} relative; "
           f"end {im_rows[-1, 1]:.4f} N vs {ex_rows[-1, 1]:.4f} N")
-    assert diff.max() < 0.01
+    assert diff.max() < 5e-3                   # measured 1.9e-3
     assert im_rows[-1, 3] > 90.0               # reached the stiff end of the law (≈ 1 MPa)
     s = im_res.summary["submodels"]["forming"]
     assert s["integrator"] == "implicit"
@@ -167,7 +168,7 @@ def test_friction_stick_and_slip_match_explicit_and_the_limit(friction_runs):
           f"slip max {err_slip.max():.2e} relative; slip force {fx_im[-1]:.6f} N "
           f"(limit {limit} N)")
     assert err_stick.max() < 0.01, err_stick
-    assert err_slip.max() < 0.01, err_slip
+    assert err_slip.max() < 1e-6, err_slip     # measured 8e-8
     for fx in (fx_ex, fx_im):
         np.testing.assert_allclose(fx[slip], -limit, rtol=5e-3)
     for rows in (ex_rows, im_rows):
@@ -210,6 +211,7 @@ def terzaghi_runs():
     return terzaghi_profiles(scene), terzaghi_profiles(implicit(scene))
 
 
+@pytest.mark.slow
 def test_terzaghi_implicit_matches_explicit_and_the_series(terzaghi_runs):
     (ex, depth, _), (im, _, im_res) = terzaghi_runs
     assert set(ex) == set(im) == set(TV)
@@ -224,10 +226,10 @@ def test_terzaghi_implicit_matches_explicit_and_the_series(terzaghi_runs):
               f"vs series |p − p_ref|/p0 = {np.abs(p_i - pref).max():.4f} (implicit), "
               f"{np.abs(p_e - pref).max():.4f} (explicit), settlement "
               f"{s_i / U[T] - 1:+.4f} / {s_e / U[T] - 1:+.4f}")
-        assert dp < 0.01 and ds < 0.01
+        assert dp < 5e-5 and ds < 5e-6          # measured 6e-6, 8e-7
         for p, s in ((p_e, s_e), (p_i, s_i)):
-            assert np.abs(p - pref).max() < 0.02
-            assert abs(s / U[T] - 1.0) < 0.02
+            assert np.abs(p - pref).max() < 0.02     # measured 0.0145 at T_v = 0.05
+            assert abs(s / U[T] - 1.0) < 0.006       # measured 0.0024
         assert p_i.max() > 0.5                 # still consolidating: a real pressure
     assert im_res.summary["submodels"]["forming"]["integrator"] == "implicit"
 
@@ -293,12 +295,13 @@ def test_force_controlled_tool_settles_at_the_exact_stretch():
     pen = 10.0 / A_BLOCK * (H_BLOCK / 4) / (10.0 * E_BLOCK * lam**2)
     d = f.diagnostics()
     print("top", u_top, "exact", u_block, "tool", d["press.displacement"], u_block + pen)
-    assert u_top == pytest.approx(u_block, rel=1e-8)
-    assert d["press.displacement"] == pytest.approx(u_block + pen, rel=1e-8)
-    assert d["press.force_normal"] == pytest.approx(10.0, rel=1e-9)
+    # measured: 5e-12, 5e-12, 5e-13 and 5e-13 of the work
+    assert u_top == pytest.approx(u_block, rel=3e-11)
+    assert d["press.displacement"] == pytest.approx(u_block + pen, rel=3e-11)
+    assert d["press.force_normal"] == pytest.approx(10.0, rel=3e-12)
     s = res.summary["submodels"]["forming"]
     # quasi-static: the press's work is the stored energy (no damping)
-    assert abs(s["energy_balance_error"]) < 1e-9 * s["energies"]["external_work"]
+    assert abs(s["energy_balance_error"]) < 3e-12 * s["energies"]["external_work"]
 
 
 # -- 6. AMG-GMRES = direct ----------------------------------------------------------------
@@ -330,8 +333,8 @@ def test_amg_solver_gives_the_direct_answer():
     rel = np.abs(u_a - u_d).max() / np.abs(u_d).max()
     print(f"amg vs direct: {u_d.size} dofs, max |Δu|/max |u| = {rel:.2e}, krylov "
           f"iterations {s_a['krylov_iterations']} in {s_a['linear_solves']} solves")
-    assert rel < 1e-6
-    assert f_a == pytest.approx(f_d, rel=1e-6) and f_d > 1.0
+    assert rel < 1e-11                         # measured 1.8e-13
+    assert f_a == pytest.approx(f_d, rel=1e-12) and f_d > 1.0   # measured 1e-14
     assert s_a["krylov_iterations"] > 0 and s_d["krylov_iterations"] == 0
     assert s_a["linear_solves"] > 0
 
@@ -352,7 +355,7 @@ def test_failed_load_step_is_cut_back_to_the_same_answer():
     rel = np.abs(u_cut - u_ref).max() / np.abs(u_ref).max()
     print(f"cut-back: {int(d['cutbacks'])} cut-backs, {int(d['load_steps'])} load steps, "
           f"max |Δu|/max |u| against 10 steps = {rel:.2e}")
-    assert rel < 1e-6
+    assert rel < 2e-8                          # measured 3.7e-9
 
 
 def test_newton_failure_below_step_min_is_reported():
