@@ -184,7 +184,7 @@ class QuasiStatic:
         return tool_blocks(self.m.ct, self.m.tools_arr, self.ftools, self.kc, self.nn,
                            [t["name"] for t in self.m.tools], self.t0 + self.h)
 
-    def evaluate(self, x, fload=None):
+    def evaluate(self, x):
         """Residual r = f_int − f_con − f_load (n, 3) at positions x; returns (r, ok) with
         ok False when an element is inverted. Leaves the element and contact state of x
         in the submodel's arrays."""
@@ -202,8 +202,7 @@ class QuasiStatic:
                        tl.tool_tau_max, tl.tool_stiffness_ratio, self.pos1,
                        self.pos1 - self.pos0, ct.pair_traction, ct.pair_pressure,
                        ct.pair_force, m.fcon, self.kc)
-        f = self.fload if fload is None else fload
-        return m.fint - m.fcon - f, nbad == 0
+        return m.fint - m.fcon - self.fload, nbad == 0
 
     def tangent(self, x):
         """Global tangent ∂r/∂x (3n × 3n CSR) at x (after :meth:`evaluate` at x)."""
