@@ -1,13 +1,13 @@
 """The forming submodel: declaration, set-up, the coupling step of either integrator,
-the protocol a monolithic coupling uses, snapshots.
+snapshots.
 
 The pieces it assembles live in their own modules: the scene schema and its checks
 (:mod:`~wcm_forming.schema`), the named kernel state and its builders
 (:mod:`~wcm_forming.state`), the laws as kernel tables (:mod:`~wcm_forming.law_kernels`),
 mass scaling (:mod:`~wcm_forming.mass_scaling`), the published fields
 (:mod:`~wcm_forming.fields`), the explicit kernels (:mod:`~wcm_forming.explicit`), the
-implicit integrator (:mod:`~wcm_forming.implicit`) and the reports
-(:mod:`~wcm_forming.reports`).
+implicit integrator (:mod:`~wcm_forming.implicit`), the methods a monolithic coupling
+uses (:mod:`~wcm_forming.coupled_step`) and the reports (:mod:`~wcm_forming.reports`).
 """
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from wcm_core.schema import SectionList, SectionMap, validate
 from . import explicit as ex
 from . import reports
 from .contact import preload_tools
+from .coupled_step import ImplicitSkeletonMethods
 from .element import element_geometry
 from .fields import GAUSS_DN, GAUSS_N, declare_fields, gauss_volumes, publish_fields
 from .histories import HistoryTable
@@ -35,7 +36,7 @@ from .state import CONTACT_STATE, TOOL_STATE, build_boundary, build_elements, bu
 
 
 @register_submodel
-class FormingSubmodel(Submodel):
+class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
     """Forming of the fabric skeleton: solid-shell hexahedra, penalty tools, explicit
     central differences or implicit quasi-static Newton (``forming.integrator``).
 
@@ -300,76 +301,6 @@ class FormingSubmodel(Submodel):
 
     def max_time_step(self, t):
         return None
-
-    # -- wcm_core.protocols.ImplicitSkeleton --------------------------------------------
-    @property
-    def integrator(self):
-        """``"explicit"`` or ``"implicit"`` (``forming.integrator``)."""
-        return self.params["integrator"]
-
-    @property
-    def free_dofs(self):
-        """Boolean mask (3n,) of the components not prescribed."""
-        return self.implicit.free
-
-    def begin_coupled_step(self, t, dt):
-        """Start a coupled Newton step [t, t + dt]; returns the external force at its end."""
-        fext = self._begin_implicit_step(t, dt)
-        self.implicit.begin(t, dt, fext)
-        return fext
-
-    def initial_guess(self):
-        """Positions (n, 3) to start Newton from."""
-        return self.implicit.guess()
-
-    def residual(self, x):
-        """Out-of-balance force (3n,) at x and whether every element is valid."""
-        r, ok = self.implicit.evaluate(x)
-        return r.ravel(), ok
-
-    def tangent(self, x):
-        """Tangent stiffness (3n × 3n CSR) at x (after :meth:`residual`)."""
-        return self.implicit.tangent(x)
-
-    def reference_force(self, r):
-        """Force scale of the residual r (n, 3)."""
-        return self.implicit.reference_force(np.asarray(r).reshape(-1, 3))
-
-    def publish_iterate(self, x, dt):
-        """Publish the fields of positions x (a Newton iterate of the step of length dt,
-        after :meth:`residual` at x); the volume rate is the change since the step start."""
-        self.x[:] = x
-        self.volume_rate = (self._nodal_volumes(self.x) - self.volumes_prev) / dt
-        publish_fields(self)
-
-    def tool_normals(self):
-        """Unit normals (n_tools, 3), from each tool into the stack."""
-        return self.tools_arr.tool_normal.copy()
-
-    def tool_travel(self):
-        """Travel (k,) of the force-controlled tools along their normals."""
-        return self.implicit.travel()
-
-    def set_tool_travel(self, s):
-        """Set the travel of the force-controlled tools."""
-        self.implicit.set_travel(s)
-
-    def set_tool_fluid_force(self, force):
-        """Resin part (n_tools, 3) of the force each tool exerts on the stack."""
-        self.implicit.set_tool_fluid_force(force)
-
-    def tool_residual(self):
-        """Equilibrium residual (k,) of the force-controlled tools."""
-        return self.implicit.tool_residual()
-
-    def tool_blocks(self):
-        """(K_us, K_su, K_ss) couplings of the tool travels with the positions."""
-        return self.implicit.tool_blocks()
-
-    def accept_coupled_step(self, t, dt, x, load, iterations, residual):
-        """Accept x (balanced with the coupling's nodal ``load``) as the step end."""
-        self.implicit.accept_coupled(x, load, iterations, residual)
-        self._finish_implicit_step(t, dt)
 
     # -- fields -----------------------------------------------------------------------
     def _nodal_volumes(self, x):
