@@ -75,8 +75,10 @@ class CompactionLaw:
 
 @compaction_laws.register("kit-exponential")
 class KitExponential(CompactionLaw):
-    """Exponential UD-NCF compaction law of Table 1 of "Towards numerical prediction of
-    flow-induced fiber displacements during wet compression molding (WCM)" (KIT).
+    """Exponential UD-NCF compaction law of the KIT publication on WCM (its Table 1).
+
+    The publication: "Towards numerical prediction of flow-induced fiber displacements
+    during wet compression molding (WCM)" (KIT).
 
     Tangent stiffness C33(ε) = E0 for ε ≤ ε0 and E0 + a0·exp(εI(ε − εII) + εIII) above;
     ``stiffness = "tangent"`` integrates it, p = E0 ε + (a0/εI) e^εIII
