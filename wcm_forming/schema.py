@@ -158,7 +158,8 @@ SCHEMA = Section({
                      "busy machine, where a parallel launch can cost milliseconds."),
     "max_steps_per_coupling_step": Int(20_000_000, "Explicit steps allowed per coupling "
                                        "step.", ge=1),
-}, "Forming: explicit solid mechanics of the fabric stack.", check=_forming_check)
+}, "Forming: solid mechanics of the fabric stack (explicit or quasi-static implicit).",
+   check=_forming_check)
 
 
 def scene_problems(materials, tools, boundary, mesh):
