@@ -366,3 +366,12 @@ def test_newton_failure_below_step_min_is_reported():
     res = err.value.diagnostic["residuals"]
     assert len(res) == 3 and res[-1] > 0          # start + max_iterations
     assert str(err.value).endswith(f"{res[-1]:.3e}")
+
+
+def test_krylov_failure_names_forming_and_the_remedy():
+    """An AMG-Krylov solve that cannot reach its tolerance stops the run with one error
+    that names the submodel and the key to change (the shared wcm_core.linalg solver)."""
+    scene = elastic_block(params={"solver": "amg", "krylov_rtol": 1e-18})
+    with pytest.raises(RunError, match=r"^forming \(implicit\): .*AMG-Krylov solve stopped.*"
+                                       r"try forming\.implicit\.solver = \"direct\"$"):
+        run_steps(scene)
