@@ -2,22 +2,16 @@
 
 A laterally confined 6-ply stack (one element per ply, 10 × 10 mm) is pressed by a punch
 moving along a smooth ramp; the plate is fixed. With no lateral strain, the Cauchy
-stress σ33 must equal the law p(φ) at φ = φ0 h0/h (DESIGN §2.1), both inside every
+stress σ33 must equal the law p(φ) at φ = φ0 h0/h (the element's compaction term is built
+to give exactly that in laterally confined compaction), both inside every
 element (constitutive exactness) and as the tool reaction over the area (the whole
 explicit model: contact, dynamics, mass scaling), within 0.5 % (issue 4).
 """
 
 import numpy as np
 import pytest
-from forming_scenes import compaction_scene, forming, run_steps
+from forming_scenes import AREA, H0, compaction_scene, forming, law_of, run_compaction, run_steps
 from scipy.integrate import quad
-
-from wcm_core.plugins import compaction_laws
-from wcm_core.schema import validate
-from wcm_forming.compaction import make_compaction_law
-
-AREA = 100.0
-H0 = 2.4
 
 KIT_TABLE = [[0.30, 0.003], [0.36, 0.0075], [0.42, 0.0412], [0.48, 0.14], [0.52, 0.33],
              [0.56, 0.58], [0.60, 0.957], [0.65, 1.8]]
@@ -33,44 +27,16 @@ CASES = {
 }
 
 
-def law_of(spec):
-    cls = compaction_laws.get(spec["law"])
-    params = validate(cls.parameters, {k: v for k, v in spec.items() if k != "law"})
-    return make_compaction_law({"law": spec["law"], **params})
-
-
-def run_compaction(spec, phi0, travel, scene=None, **kw):
-    """Run the compaction scene (or ``scene``, e.g. the same with another integrator) and
-    record per coupling step the tool pressures against the law at the stack's φ."""
-    law = law_of(spec)
-    rows = []
-
-    def record(sim):
-        f = forming(sim)
-        m = sim.mesh
-        h = f.x[m.node_sets["top"], 2].mean() - f.x[m.node_sets["bottom"], 2].mean()
-        phi = phi0 * H0 / h
-        d = f.diagnostics()
-        phi_e = sim.registry.read("fiber_volume_content")
-        rows.append({"t": sim.t, "phi": phi, "tool": d["punch.force_normal"] / AREA,
-                     "plate": d["plate.force_normal"] / AREA, "law": float(law.pressure(phi)),
-                     "sig33": -f.sig[:, 2, 2].copy(), "law_e": law.pressure(phi_e),
-                     "dt_stable": d.get("dt_stable")})
-
-    if scene is None:
-        scene = compaction_scene(spec, phi0=phi0, travel=travel, **kw)
-    sim, res = run_steps(scene, record)
-    return law, rows, sim, res
-
-
 @pytest.fixture(scope="module", params=list(CASES))
 def compaction_run(request):
     spec, phi0, travel = CASES[request.param]
     return (request.param, *run_compaction(spec, phi0, travel))
 
 
-def test_law_values_of_the_source():
-    """σ is the integral of the tangent C33(ε) of Table 1 (DESIGN §2.2 reading)."""
+def test_law_values_of_table_1():
+    """σ is the integral of the tangent C33(ε) of Table 1 of "Towards numerical prediction
+    of flow-induced fiber displacements during wet compression molding (WCM)" (KIT), read
+    as a tangent stiffness over the nominal strain."""
     law = law_of({"law": "kit-exponential"})
 
     def c33(e):
@@ -79,7 +45,7 @@ def test_law_values_of_the_source():
     for eps in (0.05, 0.5, 0.70, 0.75, 0.80, 0.85):
         ref, _ = quad(c33, 0.0, eps, points=[0.113], limit=200, epsabs=1e-14)
         assert float(law.stress_of_strain(eps)) == pytest.approx(ref, rel=1e-9)
-    # DESIGN quotes σ(0.70) ≈ 0.024, σ(0.75) ≈ 0.15, σ(0.80) ≈ 0.98 MPa as rough figures;
+    # rough figures of this reading: σ(0.70) ≈ 0.024, σ(0.75) ≈ 0.15, σ(0.80) ≈ 0.98 MPa;
     # the formula gives 0.0249, 0.153, 0.956 (3.6 %, 2 %, 2.6 % off those rounded values)
     sig = law.stress_of_strain(np.array([0.70, 0.75, 0.80]))
     assert sig == pytest.approx([0.0249054, 0.152841, 0.956436], rel=1e-5)
