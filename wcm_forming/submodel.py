@@ -288,11 +288,6 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self.t = t + dt
         self._end_step(dt)
 
-    # temporary aliases for wcm_coupling/monolithic.py as it is on main (it moves to the
-    # ImplicitSkeleton methods below); remove once nothing outside wcm_forming uses them
-    begin_implicit_step = _begin_implicit_step
-    finish_implicit_step = _finish_implicit_step
-
     def _end_step(self, dt):
         vols = self._nodal_volumes(self.x)
         self.volume_rate = (vols - self.volumes_prev) / dt
