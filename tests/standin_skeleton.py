@@ -142,7 +142,7 @@ class ElasticColumn(BareColumn):
     def begin_coupled_step(self, t, dt):
         return self.fext.copy()
 
-    def initial_guess(self):
+    def initial_guess(self, extrapolate=True):
         return self.x.copy()
 
     def residual(self, x):

@@ -81,8 +81,10 @@ class ImplicitSkeleton(Skeleton, Protocol):
     def begin_coupled_step(self, t: float, dt: float) -> np.ndarray:
         """Start the step [t, t + dt]; returns the external force (n, 3) at its end."""
 
-    def initial_guess(self) -> np.ndarray:
-        """Positions (n, 3) to start Newton from (prescribed components at the step end)."""
+    def initial_guess(self, extrapolate: bool = True) -> np.ndarray:
+        """Positions (n, 3) to start Newton from, prescribed components at the step end:
+        the free ones extrapolated from the last step, or (``extrapolate`` False, the
+        fallback when the extrapolation is unusable) at the step start."""
 
     def residual(self, x: np.ndarray) -> tuple[np.ndarray, bool]:
         """Out-of-balance force (3n,) at positions x under the skeleton's own loads of the
@@ -144,6 +146,12 @@ class SaturatedFlow(Protocol):
         """``(A, b, fixed, p_fixed, s)``: A p + s = b on the free nodes, p = p_fixed on
         ``fixed``, on the registry's current geometry; s is the skeleton's volume source
         (mm³/s per node)."""
+
+    def geometry_jacobian(self, t: float, dt: float, p: np.ndarray):
+        """∂(A p − b)/∂x (n × 3n sparse) of :meth:`saturated_system` at the registry's
+        geometry and pressure p: how the Darcy (and gravity, stabilisation) terms change
+        with the node positions, the skeleton's source s excluded. A flow that cannot
+        give it may return zeros; Newton then converges linearly where it matters."""
 
     def advance(self, t: float, dt: float) -> None:
         """Advance from t to t + dt on the registry's geometry."""

@@ -251,42 +251,61 @@ class TwoWayCoupling(CouplingScheme):
         return nodal_fluid_force(x, self.mesh.cells, p, self.loaded_faces())
 
     def tool_fluid_forces(self, x, p):
-        """(n_tools, 3): −∮ p n da over the faces each tool presses on (n outward)."""
+        """(n_tools, 3): −∮ p n da over each tool's wetted faces (n outward)."""
         return np.array([-face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
                          for faces in self.contact_faces().values()]).reshape(-1, 3)
 
     def contact_faces(self):
-        """Per tool, the faces it presses on: all of its side, or (when the skeleton
-        publishes ``contact_pressure``) those whose four nodes touch."""
-        contact = self.registry.get("contact_pressure")
-        if contact is None:
+        """Per tool, the faces of its side where the resin presses on the tool.
+
+        Every face of the side the flow keeps wetted: the flow treats a tool's side as an
+        impermeable wall, so wherever resin is at that wall it pushes the tool with
+        p n, whether or not the skeleton touches it (the penalty contact carries only
+        the effective stress, which may be zero). A face whose four nodes are dry
+        (``fill_factor`` below one) carries no pressure and is left out; a partly wetted
+        face carries the interpolated pressure (zero at its dry nodes). The set changes
+        only when the flow front reaches the wall (between coupling steps), never with
+        contact, so there is no on/off switch inside a step or an iteration.
+        """
+        fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
+        if fill is None:
             return dict(self.tool_faces)
-        c = np.asarray(contact) > 0.0
-        return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
+        wet = np.asarray(fill) >= 1.0 - 1e-9
+        return {n: f[np.any(wet[f], axis=1)] for n, f in self.tool_faces.items()}
 
     def loaded_faces(self):
-        """Faces where the resin presses on something outside the skeleton: the tool
-        faces in contact and the immersed faces (None when there are none)."""
+        """Faces where the resin presses on something outside the skeleton: the wetted
+        faces of every tool's side and the immersed faces (None when there are none)."""
         faces = [f for f in self.contact_faces().values() if len(f)]
         if self.immersed is not None:
             faces.append(self.immersed)
         return np.concatenate(faces) if faces else None
 
     def publish_stabilisation(self, factor):
-        """Publish τ_e = factor J Jᵀ / M_e (mm²/MPa) on the current geometry.
+        """Publish τ_e = factor Σ_i J_i J_iᵀ / M_i (mm²/MPa) on the current geometry.
 
-        J = dx/dξ at the element centre, so τ holds (h_i/2)² = h_i²/4 along each element
-        axis i; M_e is the softest current tangent (``tangent_modulus``). The pressure
-        stabilisation of Aguilar, Gaspar, Lisbona and Rodrigo (2008), "Numerical
-        stabilization of Biot's consolidation model by a perturbation on the flow
-        equation".
+        J_i = dx/dξ_i is the element's axis i at its centre (|J_i| = h_i/2, so τ holds
+        h_i²/4 along it), and M_i the skeleton's tangent modulus along that axis: the
+        moduli along the material axes a, b, n (``tangent_modulus``) weighted by the
+        squared direction cosines of the axis with them. The pressure mode along an axis
+        is then stabilised by the stiffness that resists it (a soft in-plane law no
+        longer sets the stabilisation of a through-thickness flow). The flow bounds τ so
+        that τ/Δt never exceeds K/μ. The pressure stabilisation of Aguilar, Gaspar,
+        Lisbona and Rodrigo (2008), "Numerical stabilization of Biot's consolidation
+        model by a perturbation on the flow equation", τ = h²/(4M).
         """
         reg = self.registry
         x = np.asarray(reg.read("coordinates"))[self.mesh.cells]
-        J = np.einsum("mai,aj->mij", x, _DN0)
-        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
-        reg.publish("pressure_stabilisation",
-                    factor * np.einsum("mij,mkj->mik", J, J) / k[:, None, None], "coupling")
+        J = np.einsum("mai,aj->mij", x, _DN0)             # columns: element axes
+        frame = reg.get("material_frame") if reg.has("material_frame") else None
+        frame = np.asarray(reg.read("material_frame_reference") if frame is None else frame)
+        moduli = np.asarray(reg.read("tangent_modulus"), dtype=float)
+        axes = J / np.linalg.norm(J, axis=1, keepdims=True)
+        cos2 = np.einsum("mji,mkj->mik", axes, frame) ** 2   # (axis i, material axis k)
+        m_axis = np.einsum("mik,mk->mi", cos2, moduli)
+        m_axis = np.maximum(m_axis, 1e-12 * max(float(moduli.max()), 1e-300))
+        tau = np.einsum("mji,mki,mi->mjk", J, J, 1.0 / m_axis)
+        reg.publish("pressure_stabilisation", factor * tau, "coupling")
 
     def publish_split(self):
         """Publish the buoyancy and drag shares of the fluid force density (output)."""

@@ -62,6 +62,12 @@ from .blocks import (
 from .log import CouplingLog
 
 
+def _merit(trial, ref):
+    """Merit of a line-search trial measured with the tolerances of the iterate ``ref``."""
+    (ru, rp), (tu, tp) = trial["norms"], ref["tols"]
+    return math.hypot(ru / tu, rp / tp)
+
+
 @coupling_schemes.register("monolithic")
 class MonolithicCoupling(TwoWayCoupling):
     """Coupled u–p Newton for the implicit forming integrator (module doc)."""
@@ -79,6 +85,12 @@ class MonolithicCoupling(TwoWayCoupling):
             "direct_max_dofs": Int(30000, "Largest coupled system solved directly; above, "
                                    "GMRES with a block AMG preconditioner.", ge=1),
             "krylov_rtol": Float(1e-10, "Relative tolerance of the GMRES solve.", gt=0),
+            "geometry_jacobian": Bool(True, "Include how the Darcy term of the resin "
+                                      "balance changes with the node positions (its "
+                                      "geometry and the permeability's dependence on the "
+                                      "fiber volume content) in the Jacobian; without it "
+                                      "Newton converges only linearly where the pressure "
+                                      "drop compacts the stack (flow-driven compaction)."),
             "assembly": Choice(("numpy", "scikit-fem"), "numpy", "Assembly of the coupling "
                                "block G_v: scikit-fem forms (a basis per iteration, ~30 ms "
                                "for 1k nodes), or the same 2 × 2 × 2-point integrals with "
@@ -116,6 +128,7 @@ class MonolithicCoupling(TwoWayCoupling):
         self.last_residuals = []
         # per step: the faces the resin loads, those each tool presses on, tool normals
         self.loaded, self.pressed, self.normals = None, [], None
+        self._t = 0.0                     # start of the step being solved
 
     # -- one coupling step --------------------------------------------------------------
     def advance(self, t, dt):
@@ -174,8 +187,9 @@ class MonolithicCoupling(TwoWayCoupling):
         reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
         if stab > 0:    # τ of the step-start geometry, as the strong scheme's first iterate
             self.publish_stabilisation(stab)
+        self._t = t
         sk.begin_coupled_step(t, dt)
-        # the faces in contact at the step start carry the resin's load through the step
+        # the wetted tool faces of the step start carry the resin's load through the step
         self.loaded = self.loaded_faces()
         self.pressed = list(self.contact_faces().values())
         self.normals = sk.tool_normals() if self.force_tools else None
@@ -183,6 +197,9 @@ class MonolithicCoupling(TwoWayCoupling):
         p = np.array(reg.read("pressure"), dtype=float)
         self.last_residuals = []
         cur = self._residuals(t, dt, x, p)
+        if cur is None:   # the extrapolated start inverts an element: from the step start
+            x = sk.initial_guess(extrapolate=False)
+            cur = self._residuals(t, dt, x, p)
         if cur is None:
             return False, 0, "an element inverted at the first iterate (forming or flow)"
         p = cur["p"]
@@ -205,7 +222,10 @@ class MonolithicCoupling(TwoWayCoupling):
                 if self.force_tools:
                     sk.set_tool_travel(travel + s * ds)
                 trial = self._residuals(t, dt, xt, pt)
-                if trial is not None and trial["merit"] <= (1 - 1e-4 * s) * cur["merit"]:
+                # the merit with the scales of the current iterate: with the trial's own
+                # scales (which move with p) a Newton step that reduces both residuals can
+                # look like an ascent (flow-driven compaction stalled on exactly that)
+                if trial is not None and _merit(trial, cur) <= (1 - 1e-4 * s) * cur["merit"]:
                     break
                 s *= 0.5
             if trial is None:
@@ -253,6 +273,9 @@ class MonolithicCoupling(TwoWayCoupling):
         return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
                 "fixed": fixed, "free": free, "p": p, "fp": fp, "eu": eu, "ep": ep,
                 "merit": math.hypot(eu, ep), "r_T": r_T, "W": W,
+                "norms": (ru, float(np.linalg.norm(r_p[~fixed]))),
+                "tols": (prm["rtol"] * su + prm["atol_force"],
+                         prm["rtol"] * sp_ + prm["atol_flow"]),
                 "rel": (ru / max(su, 1e-300),
                         float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
 
@@ -266,7 +289,10 @@ class MonolithicCoupling(TwoWayCoupling):
         D = source_jacobian(x, self.mesh.cells, cur["phi"],
                             pore=self.flow.source_is_pore_volume,
                             element_integrals=cur["elem"])
-        Gt = D[fp][:, fu] / dt
+        Gt = D / dt
+        if prm["geometry_jacobian"]:    # ∂(A p − b)/∂x on the iterate's geometry
+            Gt = Gt + self.flow.geometry_jacobian(self._t, dt, cur["p"])
+        Gt = Gt.tocsr()[fp][:, fu]
         App = cur["A"].tocsr()[fp][:, fp]
         r_u = cur["r_u"][fu]
         nt = len(cur["r_T"])

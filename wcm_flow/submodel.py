@@ -23,15 +23,16 @@ import time
 
 import numpy as np
 
-from wcm_core import Submodel, register_submodel
+from wcm_core import Submodel, hexgeom, register_submodel
 from wcm_core.errors import RunError
 
 from . import solver as _solver
 from .assembly import DarcyPattern
 from .fill import FrontProbe, fill_step_limit, limit_front_outflow, positive_couplings
+from .geometry_jacobian import GeometryJacobian
 from .inlets import Boundary
 from .permeability import make_law, permeability_tensors
-from .pressure import PressureSolve, stabilisation
+from .pressure import PressureSolve, bounded_stabilisation, stabilisation
 from .resin import ResinVolumes
 from .schema import SCHEMA, initially_filled, scene_problems
 
@@ -111,6 +112,7 @@ class FlowSubmodel(Submodel):
         # every submodel has declared its fields by now, whatever its order
         self.rigid = not any(registry.has(f) for f in GEOMETRY_FIELDS)
         self._cache = None
+        self._jacobian = None   # GeometryJacobian, built on first use (monolithic)
         self.pressure_solve = PressureSolve(self.pattern, self.solver,
                                             self.boundary.pressure_nodes, self.rigid)
         self.stats = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
@@ -231,6 +233,47 @@ class FlowSubmodel(Submodel):
         fixed = ~filled | self.boundary.vent | self.boundary.pressure_nodes
         return self.pattern.matrix(data), b, fixed, self.boundary.pressure(t1), \
             self._source(asm, dt)
+
+    def geometry_jacobian(self, t, dt, p):
+        """∂(A p − b)/∂x of :meth:`saturated_system` at the registry's geometry.
+
+        The derivative of the Darcy, gravity and stabilisation terms with respect to the
+        node positions, including the permeability's dependence on the fiber volume
+        content φ = φ0 V0/V; the skeleton's source s is not in it (its derivative belongs
+        to the skeleton's volume), nor the rotation of the material frame
+        (:mod:`wcm_flow.geometry_jacobian`).
+
+        Parameters
+        ----------
+        t, dt : float
+            The step, as in :meth:`saturated_system`.
+        p : ndarray (n,)
+            Pressure (MPa) at which to differentiate, prescribed values included.
+
+        Returns
+        -------
+        scipy.sparse.csr_matrix (n × 3n)
+            mm³/(s·mm) per node and position component, node-major columns.
+        """
+        geo = self._assemble()
+        x, phi, frames = self._geometry()
+        phi = np.asarray(phi, dtype=float)
+        mu = self.params["viscosity"]
+        # ∂(K/μ)/∂φ by central differences of the law (its principal values are smooth)
+        h = 1e-7 * np.minimum(phi, 1.0 - phi)
+        dk = (permeability_tensors(self.law, phi + h, frames)
+              - permeability_tensors(self.law, phi - h, frames)) / (2.0 * h * mu)[:, None, None]
+        vol = hexgeom.volumes(np.asarray(x, dtype=float), self.mesh.cells)
+        dkmu_dv = dk * (-phi / vol)[:, None, None]      # ∂φ_e/∂V_e = −φ_e/V_e
+        tau = self.registry.get("pressure_stabilisation") if self.registry.has(
+            "pressure_stabilisation") else None
+        tau_dt = None if tau is None or not np.any(tau) else bounded_stabilisation(
+            np.asarray(tau, dtype=float), geo["kmu"], dt) / dt
+        wet = self.resin.filled[self.mesh.cells].all(axis=1)
+        if self._jacobian is None:
+            self._jacobian = GeometryJacobian(self.mesh.cells, self.mesh.n_nodes)
+        return self._jacobian.matrix(x, p, geo["kmu"], dkmu_dv, tau=tau_dt,
+                                     dp=np.asarray(p) - self.p, rho_g=self.rho_g, wet=wet)
 
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):

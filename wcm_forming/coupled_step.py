@@ -35,9 +35,10 @@ class ImplicitSkeletonMethods:
         self.implicit.begin(t, dt, fext)
         return fext
 
-    def initial_guess(self):
-        """Positions (n, 3) to start Newton from."""
-        return self.implicit.guess()
+    def initial_guess(self, extrapolate=True):
+        """Positions (n, 3) to start Newton from: extrapolated with the last step's
+        velocity, or the step start (prescribed components at the step end)."""
+        return self.implicit.guess(extrapolate)
 
     def residual(self, x):
         """Out-of-balance force (3n,) at x and whether every element is valid."""

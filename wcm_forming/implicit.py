@@ -156,12 +156,14 @@ class QuasiStatic:
         """Resin part (n_tools, 3) of the force each tool exerts on the stack."""
         self.tool_fluid = np.array(force, dtype=float)
 
-    def guess(self):
+    def guess(self, extrapolate=True):
         """Start of the Newton iteration: prescribed values at t + h, free components
-        extrapolated with the last load step's velocity."""
-        x = (self.x0 + self.h * self.velocity).ravel()
+        extrapolated with the last load step's velocity (or, with ``extrapolate``
+        False, at the step start)."""
+        w = self.h if extrapolate else 0.0
+        x = (self.x0 + w * self.velocity).ravel()
         x[self.presc_dofs] = self.presc1
-        self.s = self.s0 + self.h * self.m.tools_arr.tool_travel_rate[self.ftools]
+        self.s = self.s0 + w * self.m.tools_arr.tool_travel_rate[self.ftools]
         x = x.reshape(-1, 3)
         self._touch(x)
         return x
