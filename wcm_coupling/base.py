@@ -26,6 +26,9 @@ from wcm_core.protocols import ImplicitSkeleton, SaturatedFlow, Skeleton
 
 from .fluid_force import face_pressure_force, force_split, nodal_fluid_force
 
+#: smallest axis modulus of the pressure stabilisation, relative to the element's stiffest
+STABILISATION_FLOOR = 1e-3
+
 _DN0 = hexgeom.shape_gradients(np.zeros(3))   # dN/dξ at the element centre (8, 3)
 
 
@@ -287,10 +290,11 @@ class TwoWayCoupling(CouplingScheme):
         J_i = dx/dξ_i is the element's axis i at its centre (|J_i| = h_i/2, so τ holds
         h_i²/4 along it), and M_i the skeleton's tangent modulus along that axis: the
         moduli along the material axes a, b, n (``tangent_modulus``) weighted by the
-        squared direction cosines of the axis with them. The pressure mode along an axis
-        is then stabilised by the stiffness that resists it (a soft in-plane law no
-        longer sets the stabilisation of a through-thickness flow). The flow bounds τ so
-        that τ/Δt never exceeds K/μ. The pressure stabilisation of Aguilar, Gaspar,
+        squared direction cosines of the axis with them, and never below
+        ``STABILISATION_FLOOR`` times the stiffest of them. The pressure mode along an
+        axis is then stabilised by the stiffness that resists it (a soft in-plane law
+        no longer sets the stabilisation of a through-thickness flow). The pressure
+        stabilisation of Aguilar, Gaspar,
         Lisbona and Rodrigo (2008), "Numerical stabilization of Biot's consolidation
         model by a perturbation on the flow equation", τ = h²/(4M).
         """
@@ -303,7 +307,11 @@ class TwoWayCoupling(CouplingScheme):
         axes = J / np.linalg.norm(J, axis=1, keepdims=True)
         cos2 = np.einsum("mji,mkj->mik", axes, frame) ** 2   # (axis i, material axis k)
         m_axis = np.einsum("mik,mk->mi", cos2, moduli)
-        m_axis = np.maximum(m_axis, 1e-12 * max(float(moduli.max()), 1e-300))
+        # bound: no axis softer than STABILISATION_FLOOR × the element's stiffest tangent
+        # (a law with a vanishing modulus must not make τ, and the pressure smoothing along
+        # that axis, unbounded); see docs/coupling.md for why the bound is not set by Δt
+        floor = STABILISATION_FLOOR * moduli.max(axis=1)
+        m_axis = np.maximum(m_axis, np.maximum(floor, 1e-300)[:, None])
         tau = np.einsum("mji,mki,mi->mjk", J, J, 1.0 / m_axis)
         reg.publish("pressure_stabilisation", factor * tau, "coupling")
 

@@ -40,44 +40,6 @@ def fixed_stress(registry, dt):
     return np.asarray(S) / dt, np.asarray(pk)
 
 
-#: the stabilisation's diffusion τ/Δt never exceeds this multiple of the Darcy mobility K/μ
-STABILISATION_BOUND = 1.0
-
-
-def bounded_stabilisation(tau, kmu, dt, bound=STABILISATION_BOUND):
-    """τ bounded so that ∇q·(τ/Δt)∇q ≤ bound · ∇q·(K/μ)∇q for every gradient ∇q.
-
-    The stabilisation must never dominate Darcy: where the skeleton is soft in some
-    direction, τ = h²/(4M) grows without limit and, unbounded, replaced the Darcy
-    operator (a soft in-plane layer lost 95 % of its through-thickness pressure drop).
-    Per element, the eigenvalues λ of τ relative to Δt K/μ (K^(−1/2) τ K^(−1/2) / Δt)
-    are clipped at ``bound``; τ is unchanged where it is already below.
-
-    Parameters
-    ----------
-    tau : ndarray (m, 3, 3)
-        Symmetric positive semi-definite stabilisation tensors (mm²/MPa).
-    kmu : ndarray (m, 3, 3)
-        Darcy mobility K/μ (mm²/(MPa·s)), symmetric positive definite.
-    dt : float
-        Coupling step (s).
-
-    Returns
-    -------
-    ndarray (m, 3, 3)
-    """
-    w, v = np.linalg.eigh(kmu)                       # K/μ = V diag(w) Vᵀ
-    root = np.einsum("mij,mj,mkj->mik", v, np.sqrt(w), v)
-    iroot = np.einsum("mij,mj,mkj->mik", v, 1.0 / np.sqrt(w), v)
-    rel = np.einsum("mij,mjk,mkl->mil", iroot, tau, iroot) / dt
-    lam, u = np.linalg.eigh(0.5 * (rel + rel.transpose(0, 2, 1)))
-    if np.all(lam <= bound):
-        return tau
-    lam = np.minimum(lam, bound)
-    clipped = np.einsum("mij,mj,mkj->mik", u, lam, u)
-    return dt * np.einsum("mij,mjk,mkl->mil", root, clipped, root)
-
-
 def stabilisation(registry, pattern, geo, dt, p):
     """``(data/Δt, L/Δt, p(t))`` of the pressure stabilisation, or None.
 
@@ -95,8 +57,7 @@ def stabilisation(registry, pattern, geo, dt, p):
         "pressure_stabilisation") else None
     if tau is None or not np.any(tau):
         return None
-    tau = bounded_stabilisation(np.asarray(tau, dtype=float), geo["kmu"], dt)
-    lap = pattern.assemble(geo["x"], tau, geo["phi"], None).data / dt
+    lap = pattern.assemble(geo["x"], np.asarray(tau), geo["phi"], None).data / dt
     return lap, pattern.matrix(lap), p.copy()
 
 

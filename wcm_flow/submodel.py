@@ -32,7 +32,7 @@ from .fill import FrontProbe, fill_step_limit, limit_front_outflow, positive_cou
 from .geometry_jacobian import GeometryJacobian
 from .inlets import Boundary
 from .permeability import make_law, permeability_tensors
-from .pressure import PressureSolve, bounded_stabilisation, stabilisation
+from .pressure import PressureSolve, stabilisation
 from .resin import ResinVolumes
 from .schema import SCHEMA, initially_filled, scene_problems
 
@@ -267,8 +267,7 @@ class FlowSubmodel(Submodel):
         dkmu_dv = dk * (-phi / vol)[:, None, None]      # ∂φ_e/∂V_e = −φ_e/V_e
         tau = self.registry.get("pressure_stabilisation") if self.registry.has(
             "pressure_stabilisation") else None
-        tau_dt = None if tau is None or not np.any(tau) else bounded_stabilisation(
-            np.asarray(tau, dtype=float), geo["kmu"], dt) / dt
+        tau_dt = None if tau is None or not np.any(tau) else np.asarray(tau) / dt
         wet = self.resin.filled[self.mesh.cells].all(axis=1)
         if self._jacobian is None:
             self._jacobian = GeometryJacobian(self.mesh.cells, self.mesh.n_nodes)
