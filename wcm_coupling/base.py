@@ -254,31 +254,22 @@ class TwoWayCoupling(CouplingScheme):
         return nodal_fluid_force(x, self.mesh.cells, p, self.loaded_faces())
 
     def tool_fluid_forces(self, x, p):
-        """(n_tools, 3): −∮ p n da over each tool's wetted faces (n outward)."""
+        """(n_tools, 3): −∮ p n da over the faces each tool presses on (n outward)."""
         return np.array([-face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)
                          for faces in self.contact_faces().values()]).reshape(-1, 3)
 
     def contact_faces(self):
-        """Per tool, the faces of its side where the resin presses on the tool.
-
-        Every face of the side the flow keeps wetted: the flow treats a tool's side as an
-        impermeable wall, so wherever resin is at that wall it pushes the tool with
-        p n, whether or not the skeleton touches it (the penalty contact carries only
-        the effective stress, which may be zero). A face whose four nodes are dry
-        (``fill_factor`` below one) carries no pressure and is left out; a partly wetted
-        face carries the interpolated pressure (zero at its dry nodes). The set changes
-        only when the flow front reaches the wall (between coupling steps), never with
-        contact, so there is no on/off switch inside a step or an iteration.
-        """
-        fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
-        if fill is None:
+        """Per tool, the faces it presses on: all of its side, or (when the skeleton
+        publishes ``contact_pressure``) those whose four nodes touch."""
+        contact = self.registry.get("contact_pressure")
+        if contact is None:
             return dict(self.tool_faces)
-        wet = np.asarray(fill) >= 1.0 - 1e-9
-        return {n: f[np.any(wet[f], axis=1)] for n, f in self.tool_faces.items()}
+        c = np.asarray(contact) > 0.0
+        return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
 
     def loaded_faces(self):
-        """Faces where the resin presses on something outside the skeleton: the wetted
-        faces of every tool's side and the immersed faces (None when there are none)."""
+        """Faces where the resin presses on something outside the skeleton: the tool
+        faces in contact and the immersed faces (None when there are none)."""
         faces = [f for f in self.contact_faces().values() if len(f)]
         if self.immersed is not None:
             faces.append(self.immersed)

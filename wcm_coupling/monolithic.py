@@ -189,7 +189,7 @@ class MonolithicCoupling(TwoWayCoupling):
             self.publish_stabilisation(stab)
         self._t = t
         sk.begin_coupled_step(t, dt)
-        # the wetted tool faces of the step start carry the resin's load through the step
+        # the faces in contact at the step start carry the resin's load through the step
         self.loaded = self.loaded_faces()
         self.pressed = list(self.contact_faces().values())
         self.normals = sk.tool_normals() if self.force_tools else None
