@@ -26,6 +26,9 @@ from wcm_core.protocols import ImplicitSkeleton, SaturatedFlow, Skeleton
 
 from .fluid_force import face_pressure_force, force_split, nodal_fluid_force
 
+#: smallest axis modulus of the pressure stabilisation, relative to the element's stiffest
+STABILISATION_FLOOR = 1e-3
+
 _DN0 = hexgeom.shape_gradients(np.zeros(3))   # dN/dξ at the element centre (8, 3)
 
 
@@ -273,20 +276,35 @@ class TwoWayCoupling(CouplingScheme):
         return np.concatenate(faces) if faces else None
 
     def publish_stabilisation(self, factor):
-        """Publish τ_e = factor J Jᵀ / M_e (mm²/MPa) on the current geometry.
+        """Publish τ_e = factor Σ_i J_i J_iᵀ / M_i (mm²/MPa) on the current geometry.
 
-        J = dx/dξ at the element centre, so τ holds (h_i/2)² = h_i²/4 along each element
-        axis i; M_e is the softest current tangent (``tangent_modulus``). The pressure
-        stabilisation of Aguilar, Gaspar, Lisbona and Rodrigo (2008), "Numerical
-        stabilization of Biot's consolidation model by a perturbation on the flow
-        equation".
+        J_i = dx/dξ_i is the element's axis i at its centre (|J_i| = h_i/2, so τ holds
+        h_i²/4 along it), and M_i the skeleton's tangent modulus along that axis: the
+        moduli along the material axes a, b, n (``tangent_modulus``) weighted by the
+        squared direction cosines of the axis with them, and never below
+        ``STABILISATION_FLOOR`` times the stiffest of them. The pressure mode along an
+        axis is then stabilised by the stiffness that resists it (a soft in-plane law
+        no longer sets the stabilisation of a through-thickness flow). The pressure
+        stabilisation of Aguilar, Gaspar,
+        Lisbona and Rodrigo (2008), "Numerical stabilization of Biot's consolidation
+        model by a perturbation on the flow equation", τ = h²/(4M).
         """
         reg = self.registry
         x = np.asarray(reg.read("coordinates"))[self.mesh.cells]
-        J = np.einsum("mai,aj->mij", x, _DN0)
-        k = np.asarray(reg.read("tangent_modulus")).min(axis=1)
-        reg.publish("pressure_stabilisation",
-                    factor * np.einsum("mij,mkj->mik", J, J) / k[:, None, None], "coupling")
+        J = np.einsum("mai,aj->mij", x, _DN0)             # columns: element axes
+        frame = reg.get("material_frame") if reg.has("material_frame") else None
+        frame = np.asarray(reg.read("material_frame_reference") if frame is None else frame)
+        moduli = np.asarray(reg.read("tangent_modulus"), dtype=float)
+        axes = J / np.linalg.norm(J, axis=1, keepdims=True)
+        cos2 = np.einsum("mji,mkj->mik", axes, frame) ** 2   # (axis i, material axis k)
+        m_axis = np.einsum("mik,mk->mi", cos2, moduli)
+        # bound: no axis softer than STABILISATION_FLOOR × the element's stiffest tangent
+        # (a law with a vanishing modulus must not make τ, and the pressure smoothing along
+        # that axis, unbounded); see docs/coupling.md for why the bound is not set by Δt
+        floor = STABILISATION_FLOOR * moduli.max(axis=1)
+        m_axis = np.maximum(m_axis, np.maximum(floor, 1e-300)[:, None])
+        tau = np.einsum("mji,mki,mi->mjk", J, J, 1.0 / m_axis)
+        reg.publish("pressure_stabilisation", factor * tau, "coupling")
 
     def publish_split(self):
         """Publish the buoyancy and drag shares of the fluid force density (output)."""
