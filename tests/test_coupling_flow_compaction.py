@@ -19,7 +19,7 @@ import os
 import numpy as np
 import pytest
 
-from wcm_core import Simulation
+from wcm_core import RunError, Simulation
 from wcm_core.schema import validate
 from wcm_coupling.cases import oedometer_pins
 from wcm_forming.compaction import KitExponential
@@ -130,3 +130,17 @@ def test_a_feasible_high_flux_state_is_reached(tmp_path):
     assert res.summary["coupling"]["cutbacks"] == 0
     assert abs(dp / ref - 1) < 5e-6
     assert float(res.fields["fiber_volume_content"].max()) > 0.58
+
+
+@pytest.mark.slow
+def test_a_flux_without_steady_state_is_reported_as_such():
+    """The law's stress below φ = 1 is finite (5.2e-4 MPa for φ_ref = 0.5), so above
+    q ≈ 3.5e-3 mm/s no steady state exists: ramping the flux to 5e-3 mm/s, the run
+    stops within the cut-back budget and says that no state exists (measured: at
+    t = 1417 s, pressure drop 5.20e-4 > 5.16e-4 MPa, 40 s of run time)."""
+    assert steady_pressure_drop(5e-3) is None
+    scene = layer(5e-3, end=3000.0)
+    scene["flow"]["inlets"][0]["flow_rate"] = [[0.0, 0.0], [2000.0, 5e-3]]
+    with pytest.raises(RunError, match=r"No state below φ = 1 exists for this load") as err:
+        Simulation(scene).run()
+    assert err.value.diagnostic["fiber_volume_content_max"] > 0.99

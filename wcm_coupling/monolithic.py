@@ -105,6 +105,9 @@ class MonolithicCoupling(TwoWayCoupling):
             "growth": Float(1.5, "Growth factor.", gt=1),
             "target_iterations": Int(6, "Grow after at most this many iterations.", ge=1),
             "cutback": Float(0.5, "Cut-back factor on non-convergence.", gt=0, lt=1),
+            "max_cutbacks": Int(12, "Cut-backs allowed within one coupling step (all its "
+                                "sub-steps together); then the run stops with its "
+                                "diagnostic instead of creeping on.", ge=0),
         }, "Coupling-step control."),
         "pressure_stabilisation": Float(1.0, "Factor of the pressure stabilisation of the "
                                         "flow (as the strong scheme; 0 switches it off).",
@@ -129,10 +132,14 @@ class MonolithicCoupling(TwoWayCoupling):
         # per step: the faces the resin loads, those each tool presses on, tool normals
         self.loaded, self.pressed, self.normals = None, [], None
         self._t = 0.0                     # start of the step being solved
+        self._cutbacks_left = self.params["step"]["max_cutbacks"]
+        self._densest = (0.0, -1)
 
     # -- one coupling step --------------------------------------------------------------
     def advance(self, t, dt):
         self.step_index += 1
+        self._cutbacks_left = self.params["step"]["max_cutbacks"]
+        self._densest = (0.0, -1)         # largest φ (and its element) of any iterate tried
         taken = self._interval(t, dt)
         for m in self.others:
             m.advance(t, taken)
@@ -154,15 +161,18 @@ class MonolithicCoupling(TwoWayCoupling):
         self.skeleton.restore(states[0])
         self.flow.restore(states[1])
         h = dt * st["cutback"]
-        if h < st["min"]:
+        if h < st["min"] or self._cutbacks_left <= 0:
             seq = ", ".join(f"{a:.3e}/{b:.3e}" for a, b in self.last_residuals[-6:])
+            limit = (f"below step.min = {st['min']:g} s" if h < st["min"] else
+                     f"after step.max_cutbacks = {st['max_cutbacks']} cut-backs")
             raise RunError(
                 f"monolithic coupling: Newton did not converge at coupling step "
-                f"{self.step_index} (t = {t + dt:g} s, dt = {dt:g} s, below step.min = "
-                f"{st['min']:g} s after cut-backs): {why}; last relative residuals "
-                f"(skeleton/resin): {seq}",
+                f"{self.step_index} (t = {t + dt:g} s, dt = {dt:g} s, {limit}): {why}; "
+                f"last relative residuals (skeleton/resin): {seq}{self._infeasible()}",
                 {"scheme": "monolithic", "step": self.step_index, "t": t + dt,
-                 "residuals": [list(r) for r in self.last_residuals]})
+                 "residuals": [list(r) for r in self.last_residuals],
+                 "fiber_volume_content_max": self._densest[0]})
+        self._cutbacks_left -= 1
         self.stats["cutbacks"] += 1
         if st["adaptive"]:
             return self._interval(t, h)
@@ -170,6 +180,27 @@ class MonolithicCoupling(TwoWayCoupling):
         while done < dt * (1 - 1e-12):
             done += self._interval(t + done, min(h, dt - done))
         return dt
+
+    def _infeasible(self):
+        """Why the failure may be a state that does not exist: the iterates pushed the
+        fibers towards φ = 1 while the resin's pressure drop exceeds the largest stress
+        the compaction law carries below φ = 1 (``compaction_limit``, when published)."""
+        phi, e = self._densest
+        reg = self.registry
+        if e < 0 or phi < 0.9 or not reg.has("compaction_limit"):
+            return ""
+        limit = float(np.asarray(reg.read("compaction_limit"))[e])
+        p = np.asarray(reg.read("pressure"), dtype=float)
+        drop = float(p.max() - p.min())
+        if drop <= limit:
+            return (f". The iterates reached φ = {phi:.3f} in element {e} although the "
+                    f"pressure drop ({drop:.3g} MPa) is below the {limit:.3g} MPa its "
+                    "compaction law carries below φ = 1: a hard transient, try shorter "
+                    "coupling steps or ramp the load")
+        return (f". No state below φ = 1 exists for this load: the resin's pressure drop "
+                f"({drop:.3g} MPa) exceeds the largest effective stress the compaction "
+                f"law of element {e} carries below φ = 1 ({limit:.3g} MPa); the iterates "
+                f"reached φ = {phi:.3f}")
 
     def _after(self, dt, k):
         st = self.params["step"]
@@ -270,6 +301,9 @@ class MonolithicCoupling(TwoWayCoupling):
         # the volume-source derivative D is built only for a correction, not for line-search
         # trials or the converged iterate
         phi = np.asarray(self.registry.read("fiber_volume_content"), dtype=float)
+        e = int(np.argmax(phi))
+        if phi[e] > self._densest[0]:
+            self._densest = (float(phi[e]), e)
         return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
                 "fixed": fixed, "free": free, "p": p, "fp": fp, "eu": eu, "ep": ep,
                 "merit": math.hypot(eu, ep), "r_T": r_T, "W": W,

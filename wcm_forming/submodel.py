@@ -73,6 +73,10 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         super().declare(registry, mesh)
         declare_fields(registry, self.section)
         registry.require("initial_fiber_volume_content", by=self.section)
+        if self.materials and all(c is not None for c in make_laws(self.materials)[1]):
+            registry.declare("compaction_limit", "element", (), "MPa", self.section,
+                             "Largest stress the element's compaction law carries below "
+                             "φ = 1 (a load above it has no equilibrium state)")
 
     def setup(self, registry, mesh):
         super().setup(registry, mesh)
@@ -139,6 +143,9 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self.volume_rate = np.zeros(nn)
         if p["integrator"] == "implicit":
             self.implicit = QuasiStatic(self, p["implicit"])
+        if registry.has("compaction_limit"):
+            limit = np.array([float(law.pressure(1.0 - 1e-9)) for law in self.compaction])
+            registry.publish("compaction_limit", limit[mat], self.section)
         publish_fields(self)
 
     def _masses(self):
