@@ -7,11 +7,13 @@ forming).
 
 - :class:`ConstantRelaxation`: x_{k+1} = x_k + ω r_k, r_k = x̃_k − x_k.
 - :class:`AitkenRelaxation`: dynamic ω from the last two residuals (Irons–Tuck form),
-  ω_k = −ω_{k−1} r_{k−1}·(r_k − r_{k−1}) / |r_k − r_{k−1}|² (Küttler & Wall 2008).
+  ω_k = −ω_{k−1} r_{k−1}·(r_k − r_{k−1}) / |r_k − r_{k−1}|² (Küttler & Wall 2008,
+  "Fixed-point fluid-structure interaction solvers with dynamic relaxation").
 - :class:`IQNILS`: interface quasi-Newton with an inverse Jacobian from least squares
-  (Degroote et al. 2009, as in preCICE): with V = [Δr_i], W = [Δx̃_i],
-  α = argmin |V α + r_k|, x_{k+1} = x̃_k + W α; columns of earlier coupling steps may be
-  reused; nearly dependent columns are filtered by QR.
+  (Degroote, Bathe & Vierendeels 2009, "Performance of a new partitioned
+  procedure versus a monolithic procedure in fluid-structure interaction"; as in
+  preCICE): with V = [Δr_i], W = [Δx̃_i], α = argmin |V α + r_k|, x_{k+1} = x̃_k + W α;
+  columns of earlier coupling steps may be reused; nearly dependent columns are filtered by QR.
 
 The history is part of :meth:`snapshot` so that a restart continues identically.
 """

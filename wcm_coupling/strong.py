@@ -71,11 +71,16 @@ class StrongCoupling(TwoWayCoupling):
         }, "Coupling-step control."),
         "pressure_stabilisation": Float(1.0, "Factor of the pressure stabilisation of the "
                                         "flow in the undrained limit, τ = factor h²/(4M) "
-                                        "per element axis (Aguilar et al. 2008; 1 is the "
+                                        "per element axis (Aguilar, Gaspar, Lisbona and "
+                                        "Rodrigo 2008, \"Numerical stabilization of Biot's "
+                                        "consolidation model by a perturbation on the flow "
+                                        "equation\"; 1 is the "
                                         "published value, 0 switches it off).", ge=0),
-        "on_divergence": Choice(("stop", "continue"), "stop", "Stop the run with a "
+        "on_divergence": Choice(("stop", "continue"), "stop", "When a step runs out of "
+                                "sub-iterations (subiterations.max): stop the run with a "
                                 "diagnostic, or continue with the last iterate (flagged in "
-                                "summary.json)."),
+                                "summary.json). Non-finite values, a failing submodel and "
+                                "growth beyond divergence_growth always stop."),
         "immersed": Regions([], "Faces where the stack is immersed in resin at the pore "
                             "pressure (the resin's traction acts on them)."),
     })

@@ -3,8 +3,9 @@
 Element choice
 --------------
 Total Lagrangian hexahedron with **one-point integration and Flanagan–Belytschko
-hourglass control** (Flanagan & Belytschko 1981, IJNME 17: 679), used as a
-solid-shell in ply stacks (one or more elements per ply through the thickness).
+hourglass control** (Flanagan & Belytschko 1981, "A uniform strain hexahedron and
+quadrilateral with orthogonal hourglass control", IJNME 17: 679), used as a solid-shell
+in ply stacks (one or more elements per ply through the thickness).
 
 - The deformation gradient is F = Σ_a x_a ⊗ B̄_a with the *uniform gradient*
   B̄_a = (1/V0) ∫ ∂N_a/∂X dV0 (exact with 2×2×2 Gauss points). Σ_a X_a ⊗ B̄_a = I and

@@ -1,7 +1,8 @@
 """Explicit central-difference integration (lumped mass), compiled with numba.
 
 One call of :func:`run_explicit` advances from ``t`` to ``t_end`` in explicit steps
-(sub-cycling inside a coupling step). Per step n (Belytschko, Liu & Moran 2000, Box 6.1):
+(sub-cycling inside a coupling step). Per step n (Belytschko, Liu & Moran 2000, "Nonlinear
+Finite Elements for Continua and Structures", Box 6.1):
 
 1. a^n = M⁻¹ (f_ext^n + f_contact^n − f_int^n − α M v^{n−½});
 2. v^{n+½} = v^{n−½} + ½(Δt^{n−½} + Δt^n) a^n, prescribed components overwritten with

@@ -19,9 +19,11 @@ Laws:
 
 - ``linear-elastic``: isotropic Saint Venant–Kirchhoff, S = λ tr(E) I + 2μE;
 - ``orthotropic-elastic``: S = C : E with engineering constants in the material frame;
-- ``udncf``: a documented stand-in for Schirmaier et al.'s UD-NCF law, whose parameters
-  are not available. Fiber direction S11 = E1t·E11 in tension, E1c·E11 in compression
-  (buckling rovings); perpendicular S22 = E2·E22 + E2nl·E22³ (stitching, stiffening);
+- ``udncf``: a documented stand-in for the UD-NCF law of Schirmaier, Dörr, Henning and
+  Kärger (2017), "A macroscopic approach to simulate the forming behaviour of stitched
+  unidirectional non-crimp fabrics (UD-NCF)", whose parameters are not available. Fiber
+  direction S11 = E1t·E11 in tension, E1c·E11 in compression (buckling rovings);
+  perpendicular S22 = E2·E22 + E2nl·E22³ (stitching, stiffening);
   in-plane shear S12 = G12·γ + G12nl·γ³ with γ = 2E12 (shear locking); soft
   out-of-plane shear S13 = G13·γ13, S23 = G23·γ23; no 33 term (the compaction law
   carries the thickness direction). **Every default value is a placeholder to calibrate.**

@@ -66,7 +66,8 @@ MATERIAL = Section({
                       "\"udncf\", \"linear-elastic\", \"orthotropic-elastic\"."),
     "compaction": Named(compaction_laws, None, "Transverse compaction law: "
                         "\"kit-exponential\", \"power-law\", \"table\"; absent: none for the "
-                        "elastic laws, kit-exponential (Table 1) for udncf."),
+                        "elastic laws, kit-exponential with the UD-NCF values of "
+                        "Table 1 of the KIT publication for udncf."),
 }, "A skeleton material.")
 
 TOOL = Section({
