@@ -54,7 +54,7 @@ class PrescribedMotion(Submodel):
                 ("fiber_volume_content", "element", (), "1", "Fiber volume content φ = φ0/J"),
                 ("material_frame", "element", (3, 3), "1",
                  "Current material frame: rows fiber a, perpendicular b, normal n"),
-                ("volume_rate", "node", (), "mm³/s", "∫ N_a div v_s dv (flow source)")):
+                ("volume_rate", "node", (), "mm^3/s", "∫ N_a div v_s dv (flow source)")):
             registry.declare(name, loc, shape, units, sec, doc)
         registry.require("initial_fiber_volume_content", by=sec)
 

@@ -159,7 +159,7 @@ CORE_SECTIONS = {
                                       "1", gt=0, lt=1),
     }, "The fiber stack as a whole."),
     "gravity": Section({
-        "acceleration": Vector(3, [0.0, 0.0, -9810.0], "Gravitational acceleration.", "mm/s²"),
+        "acceleration": Vector(3, [0.0, 0.0, -9810.0], "Gravitational acceleration.", "mm/s^2"),
     }, "Gravity; absent: no gravity anywhere.", optional=True),
     "coupling": Named(coupling_schemes, "none", "Coupling scheme and its parameters: "
                       "\"none\", \"weak\", \"strong\", ...", key="scheme"),

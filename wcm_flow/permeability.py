@@ -25,7 +25,7 @@ from wcm_core.errors import RunError
 from wcm_core.plugins import permeability_laws
 from wcm_core.schema import Choice, Float, Section, validate
 
-_K = {"units": "mm²", "gt": 0.0}
+_K = {"units": "mm^2", "gt": 0.0}
 
 
 class PermeabilityLaw:

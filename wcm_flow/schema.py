@@ -40,7 +40,7 @@ INLET = Section({
     "flow_rate": History(1, None, "Prescribed total volume flow rate into the region "
                          "(constant or [[t, Q], ...]); spread over the region's boundary "
                          "faces by area, or over its nodes by volume for interior sets.",
-                         "mm³/s"),
+                         "mm^3/s"),
 }, "An inlet.", check=_inlet_check)
 
 FRONT_PROBE = Section({
@@ -53,7 +53,7 @@ FRONT_PROBE = Section({
 SCHEMA = Section({
     "viscosity": Float(REQUIRED, "Resin viscosity μ (100 mPa·s = 1e-7 MPa·s).", "MPa·s",
                        gt=0),
-    "resin_density": Float(1.1e-9, "Resin density ρ_f (gravity term only).", "t/mm³", gt=0),
+    "resin_density": Float(1.1e-9, "Resin density ρ_f (gravity term only).", "t/mm^3", gt=0),
     "permeability": Named(permeability_laws, "exponential", "Permeability law K(φ) in the "
                           "material frame: \"constant\", \"exponential\" (UD-NCF fit, "
                           "default), \"kozeny-carman\", \"gebart\"."),

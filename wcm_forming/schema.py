@@ -61,7 +61,7 @@ _COMP = Choice(("x", "y", "z"), doc="component")
 MATERIAL = Section({
     "region": Region("all", "Element set (or region) the material applies to; later "
                      "materials win where regions overlap."),
-    "density": Float(1.8e-9, "Density of the dry fabric skeleton.", "t/mm³", gt=0),
+    "density": Float(1.8e-9, "Density of the dry fabric skeleton.", "t/mm^3", gt=0),
     "membrane": Named(membrane_laws, "udncf", "Membrane (in-plane, shear, fiber) law: "
                       "\"udncf\", \"linear-elastic\", \"orthotropic-elastic\"."),
     "compaction": Named(compaction_laws, None, "Transverse compaction law: "

@@ -72,9 +72,9 @@ class PowerLawPermeability:
     """K_i = K_i,ref (φ_ref/φ)^c: a fit a research group may have measured."""
 
     parameters = Section({
-        "K1_ref": Float(doc="K1 at φ_ref.", units="mm²", gt=0),
-        "K2_ref": Float(doc="K2 at φ_ref.", units="mm²", gt=0),
-        "K3_ref": Float(doc="K3 at φ_ref.", units="mm²", gt=0),
+        "K1_ref": Float(doc="K1 at φ_ref.", units="mm^2", gt=0),
+        "K2_ref": Float(doc="K2 at φ_ref.", units="mm^2", gt=0),
+        "K3_ref": Float(doc="K3 at φ_ref.", units="mm^2", gt=0),
         "phi_ref": Float(0.5, "Reference fiber volume content.", gt=0, lt=1),
         "exponent": Float(4.0, "Exponent c.", ge=0),
     })
