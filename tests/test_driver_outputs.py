@@ -88,13 +88,19 @@ def test_cli_run_writes_all_outputs(scene_file, tmp_path, capsys):
     assert "toy_element" in last.cell_data
 
 
-def test_probe_reproduces_linear_field_on_distorted_mesh():
-    rng = np.random.default_rng(0)
+def perturbed_mesh(seed):
+    """A 4 × 3 × 2 stack with its inner nodes moved by up to 0.2 mm, and the generator."""
+    rng = np.random.default_rng(seed)
     m0 = stack_mesh((4.0, 3.0), (4, 3), [1.0, 1.0], elements_through=1)
     p = m0.points.copy()
     inner = np.all((p > 1e-9) & (p < [4 - 1e-9, 3 - 1e-9, 2 - 1e-9]), axis=1)
     p[inner] += rng.uniform(-0.2, 0.2, size=(inner.sum(), 3))
-    m = Mesh(p, m0.cells)
+    return Mesh(p, m0.cells), rng
+
+
+def test_probe_reproduces_linear_field_on_distorted_mesh():
+    m, rng = perturbed_mesh(0)
+    p = m.points
     m.check_jacobians()
     reg = FieldRegistry(m.n_nodes, m.n_elements)
     reg.declare("f", "node", (), "1", "test")
@@ -234,12 +240,7 @@ def toy_scene(**toy):
 
 
 def distorted_mesh():
-    rng = np.random.default_rng(1)
-    m0 = stack_mesh((4.0, 3.0), (4, 3), [1.0, 1.0], elements_through=1)
-    p = m0.points.copy()
-    inner = np.all((p > 1e-9) & (p < [4 - 1e-9, 3 - 1e-9, 2 - 1e-9]), axis=1)
-    p[inner] += rng.uniform(-0.2, 0.2, size=(inner.sum(), 3))
-    m = Mesh(p, m0.cells)
+    m, _ = perturbed_mesh(1)
     m.add_node_set("corner", [0])
     return m
 
