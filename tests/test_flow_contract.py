@@ -131,7 +131,7 @@ def test_flow_is_a_saturated_flow_and_its_system_is_what_it_solves(source):
     dt = 0.5
     motion.advance(0.0, dt)                 # the skeleton moves first, as in a step
     A, b, fixed, p_fixed, s = flow.saturated_system(0.0, dt)
-    # the source is the volume the closing squeezes out: dV/dt = -L W v (both forms)
+    # the flow's volume source is what the closing squeezes out: dV/dt = -L W v (both forms)
     assert s.sum() == pytest.approx(-L * W * v, rel=1e-12)
     free = ~fixed
     assert fixed.sum() == len(sim.mesh.region_nodes("right"))   # saturated: only the vent
