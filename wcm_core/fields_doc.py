@@ -243,7 +243,6 @@ def fields_markdown(rows=None):
         "`sim.registry.read(name)`,",
         "sample it with `[[output.probes]]`; node and element fields are written to the "
         "ParaView files.",
-        "Units are written in plain ASCII (`mm^3/s`, `N/mm^3`; `1` for dimensionless).",
         "",
         "Scenes (built by `wcm_core.fields_doc`):",
         "",

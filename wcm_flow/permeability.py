@@ -123,9 +123,9 @@ class KozenyCarmanLaw(PermeabilityLaw):
 
 @permeability_laws.register("gebart")
 class GebartLaw(PermeabilityLaw):
-    """Gebart (1992), "Permeability of unidirectional reinforcements for RTM".
+    """Gebart's law: K1 = 8 r²(1-φ)³/(c φ²), K⊥ = C1 (√(φmax/φ) - 1)^(5/2) r².
 
-    K1 = 8 r²(1-φ)³/(c φ²), K⊥ = C1 (√(φmax/φ) - 1)^(5/2) r².
+    From Gebart (1992), "Permeability of unidirectional reinforcements for RTM".
 
     ``packing = "hexagonal"``: c = 53, φmax = π/(2√3), C1 = 16/(9π√6);
     ``"quadratic"``: c = 57, φmax = π/4, C1 = 16/(9π√2). K2 = K3 = K⊥. K⊥ vanishes at

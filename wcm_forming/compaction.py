@@ -156,8 +156,9 @@ class KitExponential(CompactionLaw):
 
 @compaction_laws.register("power-law")
 class PowerLaw(CompactionLaw):
-    """Toll's power law p = k (φⁿ − φ_refⁿ) (Toll 1998, "Packing mechanics of fiber
-    reinforcements", Polym. Eng. Sci. 38: 1337).
+    """Toll's power law p = k (φⁿ − φ_refⁿ) (Toll 1998).
+
+    Toll (1998), "Packing mechanics of fiber reinforcements", Polym. Eng. Sci. 38: 1337.
 
     ``k`` lumps Toll's k·E_f. Below φ_ref the pressure is negative (a small tension that
     keeps a loose stack from flying apart in the element; plies would separate).
