@@ -30,7 +30,6 @@ def block(immersed, pressure=0.1):
     }
 
 
-@pytest.mark.slow
 def test_uniform_pore_pressure_on_an_immersed_block_gives_no_strain():
     res = Simulation(block(FACES)).run()
     assert np.allclose(res.fields["pressure"], 0.1)

@@ -207,7 +207,6 @@ def test_strong_converges_to_monolithic_on_terzaghi():
     assert its[-1] > its[0]              # a tighter tolerance costs sub-iterations
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("stabilisation", [0.0, 1.0])
 def test_strong_fixed_stress_converges_to_monolithic_on_squeeze_strip(stabilisation):
     """With and without the pressure stabilisation: both schemes must evaluate τ alike
