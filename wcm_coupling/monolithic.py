@@ -94,7 +94,7 @@ class MonolithicCoupling(TwoWayCoupling):
             "assembly": Choice(("numpy", "scikit-fem"), "numpy", "Assembly of the coupling "
                                "block G_v: scikit-fem forms (a basis per iteration, ~30 ms "
                                "for 1k nodes), or the same 2 × 2 × 2-point integrals with "
-                               "numpy, shared with the source derivative (equal to "
+                               "numpy, shared with the flow's volume-source derivative (equal to "
                                "round-off: tests/test_coupling_monolithic.py)."),
         }, "Newton iteration of the coupled system."),
         "step": Section({

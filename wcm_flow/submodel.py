@@ -6,7 +6,7 @@ Per coupling step [t, t + Δt]:
    ``material_frame``; the reference/initial values when nothing deforms), evaluate the
    permeability law and assemble A, g and the pore volumes P on it (once for a rigid
    preform, see :attr:`FlowSubmodel.rigid`);
-2. the pore-volume rate s = (P(t+Δt) - P(t))/Δt is the source (or ``volume_rate`` when
+2. the pore-volume rate s = (P(t+Δt) - P(t))/Δt is the volume source of the balance (or ``volume_rate`` when
    ``source = "volume_rate"``): on filled nodes A p = g - s + q_inlet;
 3. sub-cycle: solve p on the filled nodes (p = 0 at vents and at front and empty nodes,
    p = p_in at pressure inlets), move resin by the nodal net fluxes, end the sub-step
@@ -46,10 +46,10 @@ FIELDS = (
     ("darcy_velocity", "element", (3,), "mm/s",
      "Darcy flux q = -(K/μ)(∇p - ρ_f g) relative to the skeleton, element centre"),
     ("pressure_gradient", "element", (3,), "MPa/mm", "Pressure gradient at the element centre"),
-    ("resin_volume", "global", (), "mm³", "Resin volume in the part"),
-    ("resin_volume_vented", "global", (), "mm³", "Resin volume out of the vents"),
-    ("resin_volume_injected", "global", (), "mm³", "Resin volume in through the inlets"),
-    ("resin_volume_initial", "global", (), "mm³", "Resin volume at t = 0"),
+    ("resin_volume", "global", (), "mm^3", "Resin volume in the part"),
+    ("resin_volume_vented", "global", (), "mm^3", "Resin volume out of the vents"),
+    ("resin_volume_injected", "global", (), "mm^3", "Resin volume in through the inlets"),
+    ("resin_volume_initial", "global", (), "mm^3", "Resin volume at t = 0"),
 )
 
 
