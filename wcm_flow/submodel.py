@@ -6,8 +6,8 @@ Per coupling step [t, t + Δt]:
    ``material_frame``; the reference/initial values when nothing deforms), evaluate the
    permeability law and assemble A, g and the pore volumes P on it (once for a rigid
    preform, see :attr:`FlowSubmodel.rigid`);
-2. the pore-volume rate s = (P(t+Δt) - P(t))/Δt is the volume source of the balance (or ``volume_rate`` when
-   ``source = "volume_rate"``): on filled nodes A p = g - s + q_inlet;
+2. the pore-volume rate s = (P(t+Δt) - P(t))/Δt is the volume source of the balance
+   (or ``volume_rate`` when ``source = "volume_rate"``): on filled nodes A p = g - s + q_inlet;
 3. sub-cycle: solve p on the filled nodes (p = 0 at vents and at front and empty nodes,
    p = p_in at pressure inlets), move resin by the nodal net fluxes, end the sub-step
    when the next control volume fills (:mod:`wcm_flow.fill`), repeat to t + Δt.
