@@ -200,6 +200,10 @@ class TwoWayCoupling(CouplingScheme):
         reg.declare("external_force", "node", (3,), "N", "coupling",
                     "Nodal fluid force on the skeleton, ∫ Bᵀ p m dv")
         reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
+        reg.declare("contact_held", "node", (), "1", "coupling",
+                    "1 where a tool face is wetted: the contact holds the stack in tension "
+                    "too (the resin seals the face)")
+        self.publish_held()
         if self.params["pressure_stabilisation"] > 0:
             if not reg.has("tangent_modulus"):
                 raise SceneError([("coupling.pressure_stabilisation", "the skeleton "
@@ -259,21 +263,40 @@ class TwoWayCoupling(CouplingScheme):
                          for faces in self.contact_faces().values()]).reshape(-1, 3)
 
     def contact_faces(self):
-        """Per tool, the faces it presses on: all of its side, or (when the skeleton
-        publishes ``contact_pressure``) those whose four nodes touch."""
-        contact = self.registry.get("contact_pressure")
-        if contact is None:
+        """Per tool, the faces of its side where the resin presses on the tool.
+
+        Every face of the side with a wetted node (``fill_factor`` ≥ 1 − 1e-9): the flow
+        treats a tool's side as an impermeable wall, so resin at that wall pushes the
+        tool with p n whether or not the skeleton touches it, and the contact carries
+        only the effective stress (which may be zero). Dry nodes have p = 0, so a partly
+        wetted face carries the interpolated pressure. The set changes only when the
+        flow front reaches the wall, between coupling steps, never with contact.
+        """
+        fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
+        if fill is None:
             return dict(self.tool_faces)
-        c = np.asarray(contact) > 0.0
-        return {n: f[np.all(c[f], axis=1)] for n, f in self.tool_faces.items()}
+        wet = np.asarray(fill) >= 1.0 - 1e-9
+        return {n: f[np.any(wet[f], axis=1)] for n, f in self.tool_faces.items()}
 
     def loaded_faces(self):
-        """Faces where the resin presses on something outside the skeleton: the tool
-        faces in contact and the immersed faces (None when there are none)."""
+        """Faces where the resin presses on something outside the skeleton: the wetted
+        faces of every tool's side and the immersed faces (None when there are none)."""
         faces = [f for f in self.contact_faces().values() if len(f)]
         if self.immersed is not None:
             faces.append(self.immersed)
         return np.concatenate(faces) if faces else None
+
+    def publish_held(self):
+        """Publish ``contact_held``: 1 on the nodes of the wetted tool faces, whose
+        contact then also pulls. The resin seals those faces (the flow has no flux
+        through a tool's side), so the stack cannot leave the tool there without a gap
+        that nothing fills: the contact holds it (suction), else a gap would open for
+        free and the resin, pressing on the tool, would no longer push the stack back
+        (the strong scheme's sub-iterations then ran away on the squeeze strip)."""
+        held = np.zeros(self.mesh.n_nodes)
+        for faces in self.contact_faces().values():
+            held[faces.ravel()] = 1.0
+        self.registry.publish("contact_held", held, "coupling")
 
     def publish_stabilisation(self, factor):
         """Publish τ_e = factor Σ_i J_i J_iᵀ / M_i (mm²/MPa) on the current geometry.

@@ -219,8 +219,9 @@ class MonolithicCoupling(TwoWayCoupling):
         if stab > 0:    # τ of the step-start geometry, as the strong scheme's first iterate
             self.publish_stabilisation(stab)
         self._t = t
+        self.publish_held()
         sk.begin_coupled_step(t, dt)
-        # the faces in contact at the step start carry the resin's load through the step
+        # the wetted tool faces of the step start carry the resin's load through the step
         self.loaded = self.loaded_faces()
         self.pressed = list(self.contact_faces().values())
         self.normals = sk.tool_normals() if self.force_tools else None

@@ -121,6 +121,7 @@ class StrongCoupling(TwoWayCoupling):
 
     def advance(self, t, dt):
         """One coupling step; with an adaptive step, cut back and retry on failure."""
+        self.publish_held()            # the wetted tool faces of the step start
         states = (self.skeleton.snapshot(), self.flow.snapshot())
         acc_state = self.acc.snapshot()
         p_start = np.array(self.registry.read("pressure"))

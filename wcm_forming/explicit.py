@@ -124,7 +124,7 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
                    fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel):
     """Element and contact forces at positions x and time t (tools moved to t)."""
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
-     pr_k1, ct_t) = ct
+     pr_k1, ct_t, pr_held) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
      tool_mu, tool_tau, tool_ktr, tool_press, tool_force) = tools
     h_ptr, h_t, h_v = hist
@@ -134,7 +134,7 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
                    h_ptr, h_t, h_v, tool_pos, tool_vel)
     contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
                    ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
-                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs)
+                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held)
     for T in range(tool_p0.shape[0]):
         tool_force[T, 0] = tool_force[T, 1] = tool_force[T, 2] = 0.0
     for j in range(pr_node.shape[0]):
@@ -231,7 +231,7 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
     safety, fixed_dt, alpha, etol, ttol = ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4]
     (bc_node, bc_comp, bc_hist, bc_hkind, bcf_node, bcf_hist, bcf_share) = bc
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
-     pr_k1, ct_t) = ct
+     pr_k1, ct_t, pr_held) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
      tool_mu, tool_tau, tool_ktr, tool_press, tool_force) = tools
     h_ptr, h_t, h_v = hist

@@ -51,7 +51,7 @@ def tool_positions(tools, hist, t):
 @njit(cache=True)
 def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
                    ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
-                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs):
+                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held):
     """Penalty normal contact with Coulomb friction (elastic slip) on analytic planes.
 
     The penalty per unit area of each node goes linearly in time from ``pr_k0`` at the
@@ -68,7 +68,8 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
     is a delayed stiffness, negative damping, and blew up.)
     Tangential traction t_T ← t_T − k_t Δs_T (Δs_T relative tangential slip of the last
     step, k_t = ratio·k), then returned to |t_T| ≤ min(μ p, τ_max): elastic slip is
-    |t_T|/k_t.
+    |t_T|/k_t. A pair with ``pr_held`` 1 pulls too (the resin seals the face: the stack
+    cannot leave the tool); in tension it carries no friction.
     """
     fcon[:] = 0.0
     span = ct_t[1] - ct_t[0]
@@ -82,7 +83,7 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
         g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
              + (x[i, 2] - tool_pos[T, 2]) * n2)
         omega2_pairs[j] = max(pr_k0[j], pr_k1[j]) * pr_area[j] / m_node[i]
-        if g >= 0.0:
+        if g >= 0.0 and pr_held[j] == 0.0:
             pr_p[j] = 0.0
             pr_tt[j, 0] = pr_tt[j, 1] = pr_tt[j, 2] = 0.0
             pr_fc[j, 0] = pr_fc[j, 1] = pr_fc[j, 2] = 0.0
@@ -101,7 +102,7 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
         # keep it tangential, then the Coulomb / τ_max limit
         tn = t0 * n0 + t1 * n1 + t2 * n2
         t0, t1, t2 = t0 - tn * n0, t1 - tn * n1, t2 - tn * n2
-        lim = min(tool_mu[T] * p, tool_tau[T])
+        lim = min(tool_mu[T] * max(p, 0.0), tool_tau[T])
         tm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
         if tm > lim:
             s = lim / tm

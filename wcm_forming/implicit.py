@@ -203,7 +203,7 @@ class QuasiStatic:
                        ct.pair_penalty_end, self.tt0, tl.tool_normal, tl.tool_friction,
                        tl.tool_tau_max, tl.tool_stiffness_ratio, self.pos1,
                        self.pos1 - self.pos0, ct.pair_traction, ct.pair_pressure,
-                       ct.pair_force, m.fcon, self.kc)
+                       ct.pair_force, m.fcon, self.kc, ct.pair_held)
         return m.fint - m.fcon - self.fload, nbad == 0
 
     def tangent(self, x):

@@ -24,11 +24,12 @@ from .explicit_contact import tool_positions
 
 @njit(cache=True)
 def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu, tool_tau,
-                   tool_ktr, pos1, dpos, pr_tt, pr_p, pr_fc, fcon, kc):
+                   tool_ktr, pos1, dpos, pr_tt, pr_p, pr_fc, fcon, kc, pr_held):
     """Penalty contact and friction by return mapping from the step start (module doc).
 
     Writes the tractions (pr_p, pr_tt), pair forces pr_fc, nodal forces fcon and the
-    3 × 3 stiffness kc = −∂f/∂x of every pair.
+    3 × 3 stiffness kc = −∂f/∂x of every pair. Pairs with ``pr_held`` 1 also pull
+    (without friction in tension), as in the explicit kernel.
     """
     fcon[:] = 0.0
     kc[:] = 0.0
@@ -38,7 +39,7 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
         nv = (n0, n1, n2)
         g = ((x[i, 0] - pos1[T, 0]) * n0 + (x[i, 1] - pos1[T, 1]) * n1
              + (x[i, 2] - pos1[T, 2]) * n2)
-        if g >= 0.0:
+        if g >= 0.0 and pr_held[j] == 0.0:
             pr_p[j] = 0.0
             for c in range(3):
                 pr_tt[j, c] = 0.0
@@ -54,7 +55,7 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
         for c in range(3):
             t[c] -= tn * nv[c]
         tm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
-        lim = min(tool_mu[T] * p, tool_tau[T])
+        lim = min(tool_mu[T] * max(p, 0.0), tool_tau[T])
         for a in range(3):
             for b in range(3):
                 kc[j, a, b] = A * k * nv[a] * nv[b]
@@ -69,7 +70,7 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
                 for b in range(3):
                     kc[j, a, b] += A * kt * sc * ((1.0 if a == b else 0.0) - nv[a] * nv[b]
                                                   - e[a] * e[b])
-            if tool_mu[T] * p < tool_tau[T]:       # Coulomb branch: lim = μ p(x)
+            if p > 0.0 and tool_mu[T] * p < tool_tau[T]:   # Coulomb branch: lim = μ p(x)
                 for a in range(3):
                     for b in range(3):
                         kc[j, a, b] += A * tool_mu[T] * k * e[a] * nv[b]

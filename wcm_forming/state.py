@@ -44,15 +44,16 @@ Elements = namedtuple("Elements", [
 #: contact pairs: node, tool, tributary area, the element under the node and its material
 #: direction closest to the tool normal, the penalty factor, then the state: penalty per
 #: area now, tangential traction, normal pressure, force on the node, the penalty at the
-#: start and end of the coupling step, and that step's span (t0, t1)
+#: start and end of the coupling step, and that step's span (t0, t1); 1 where the contact
+#: holds in tension too (the resin seals the face: ``contact_held``), else 0
 ContactPairs = namedtuple("ContactPairs", [
     "pair_node", "pair_tool", "pair_area", "pair_elem", "pair_dir", "pair_penalty_factor",
     "pair_penalty", "pair_traction", "pair_pressure", "pair_force", "pair_penalty_start",
-    "pair_penalty_end", "penalty_span"])
+    "pair_penalty_end", "penalty_span", "pair_held"])
 
 #: the contact state a snapshot saves (everything a step changes)
 CONTACT_STATE = ("pair_penalty", "pair_traction", "pair_pressure", "pair_force",
-                 "pair_penalty_start", "pair_penalty_end", "penalty_span")
+                 "pair_penalty_start", "pair_penalty_end", "penalty_span", "pair_held")
 
 #: rigid planes: point at t = 0 (before its displacement history), unit normal into the
 #: stack, mode (0 motion history, 1 force controlled), motion history id (−1: fixed) and
@@ -153,7 +154,7 @@ def build_tools(mesh, tools, table, penalty):
         np.asarray(pr_node, _I64), np.asarray(pr_tool, _I64), np.asarray(pr_area, float),
         np.asarray(pr_elem, _I64), np.asarray(pr_dir, _I64), np.full(npairs, float(penalty)),
         np.zeros(npairs), np.zeros((npairs, 3)), np.zeros(npairs), np.zeros((npairs, 3)),
-        np.zeros(npairs), np.zeros(npairs), np.zeros(2))
+        np.zeros(npairs), np.zeros(npairs), np.zeros(2), np.zeros(npairs))
     tools_arr = Tools(origin, normal, mode, hist, hkind, mass, np.zeros(nt), np.zeros(nt), mu,
                       tau, ratio, press, np.zeros((nt, 3)))
     return tools_arr, pairs

@@ -252,7 +252,15 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self.t = t
         self._update_hourglass()
         self._update_penalty(t, t + dt)
+        self._update_held()
         self._forces(t)
+
+    def _update_held(self):
+        """Contact pairs that also pull in [t, t + dt]: where the coupling publishes
+        ``contact_held`` (nodes whose tool face the resin seals, node () 0/1)."""
+        reg = self.registry
+        held = reg.get("contact_held") if reg.has("contact_held") else None
+        self.ct.pair_held[:] = 0.0 if held is None else np.asarray(held)[self.ct.pair_node]
 
     def advance(self, t, dt):
         if self.implicit is not None:   # quasi-static load steps (wcm_forming.implicit)
