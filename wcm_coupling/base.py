@@ -265,17 +265,20 @@ class TwoWayCoupling(CouplingScheme):
     def contact_faces(self):
         """Per tool, the faces of its side where the resin presses on the tool.
 
-        Every face of the side with a wetted node (``fill_factor`` ≥ 1 − 1e-9): the flow
+        Every face of the side with a wetted node (``fill_factor`` > 0): the flow
         treats a tool's side as an impermeable wall, so resin at that wall pushes the
         tool with p n whether or not the skeleton touches it, and the contact carries
-        only the effective stress (which may be zero). Dry nodes have p = 0, so a partly
-        wetted face carries the interpolated pressure. The set changes only when the
-        flow front reaches the wall, between coupling steps, never with contact.
+        only the effective stress (which may be zero). Nodes that are not filled have
+        p = 0, so a partly wetted face carries the interpolated pressure. The set changes
+        only when the flow front reaches the wall, between coupling steps, never with
+        contact; it never loses a face in a saturated stack (a threshold at "filled",
+        fill ≥ 1 − 1e-9, did: vent nodes dipping below it switched faces on the squeeze
+        strip and its strong sub-iterations ran away).
         """
         fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
         if fill is None:
             return dict(self.tool_faces)
-        wet = np.asarray(fill) >= 1.0 - 1e-9
+        wet = np.asarray(fill) > 0.0
         return {n: f[np.any(wet[f], axis=1)] for n, f in self.tool_faces.items()}
 
     def loaded_faces(self):
