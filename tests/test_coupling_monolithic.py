@@ -366,3 +366,32 @@ def test_block_amg_gmres_gives_the_direct_answer():
     assert cg.get("krylov_iterations", 0) > 0 and "krylov_iterations" not in cd
     assert np.abs(pg - pd).max() < 1e-8 * np.abs(pd).max()
     assert np.abs(ug - ud).max() < 1e-8 * np.abs(ud).max()
+
+
+@pytest.mark.slow
+def test_the_stabilisation_changes_terzaghi_less_than_the_discretisation_error():
+    """The pressure stabilisation is O(h²) consistent: on the Terzaghi column (nz = 10,
+    Δt = 0.05 s) it moves the pressure by less than the unstabilised run's distance to
+    the series. Measured: changes 0.81 / 0.35 % of p0 against errors 1.25 / 0.36 % at
+    T_v = 0.05 / 0.2 — at T_v = 0.2 the change is as large as the discretisation error,
+    not below it by a margin (docs/coupling.md)."""
+    runs = {}
+    for stab in (0.0, 1.0):
+        scene = terzaghi_monolithic(2.0)
+        scene["coupling"]["pressure_stabilisation"] = stab
+        sim = Simulation(scene)
+        col, _ = column_nodes(sim.mesh)
+        snaps = {}
+        while not sim.done:
+            sim.step()
+            T = round(sim.t / 10.0, 6)
+            if T in (0.05, 0.2):
+                snaps[T] = np.asarray(sim.registry.read("pressure"))[col] / P0
+        runs[stab] = snaps
+    plain = terzaghi_monolithic(2.0)
+    plain["coupling"]["pressure_stabilisation"] = 0.0
+    errors, _ = run_terzaghi(plain, tv=(0.05, 0.2))     # the unstabilised discretisation
+    for T in (0.05, 0.2):
+        change = float(np.max(np.abs(runs[1.0][T] - runs[0.0][T])))
+        print(f"T_v = {T}: stabilisation changes p by {change:.4f} p0, error {errors[T][0]:.4f}")
+        assert change < errors[T][0]
