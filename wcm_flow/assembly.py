@@ -27,6 +27,46 @@ _N = np.ascontiguousarray(hexgeom.shape_functions(hexgeom.GAUSS2))    # (8 qp, 8
 _DN0 = np.ascontiguousarray(hexgeom.shape_gradients(np.zeros(3)))     # (8, 3) at the centre
 
 
+@numba.njit(cache=True, inline="always")
+def gauss_point_gradients(xe, dn, q, G):
+    """det J at Gauss point q of the element with corners ``xe`` (8, 3); when positive,
+    also the shape-function gradients ∇N_a = J⁻ᵀ ∇_ξ N_a into ``G`` (8, 3)."""
+    # J_ij = dx_i/dξ_j
+    j00 = j01 = j02 = j10 = j11 = j12 = j20 = j21 = j22 = 0.0
+    for a in range(8):
+        d0, d1, d2 = dn[q, a, 0], dn[q, a, 1], dn[q, a, 2]
+        j00 += xe[a, 0] * d0
+        j01 += xe[a, 0] * d1
+        j02 += xe[a, 0] * d2
+        j10 += xe[a, 1] * d0
+        j11 += xe[a, 1] * d1
+        j12 += xe[a, 1] * d2
+        j20 += xe[a, 2] * d0
+        j21 += xe[a, 2] * d1
+        j22 += xe[a, 2] * d2
+    c00 = j11 * j22 - j12 * j21
+    c01 = j02 * j21 - j01 * j22
+    c02 = j01 * j12 - j02 * j11
+    det = j00 * c00 + j10 * c01 + j20 * c02
+    if det <= 0.0:
+        return det
+    inv = 1.0 / det
+    # rows of J^{-1}: (J^{-1})_ji, grad N_a = J^{-T} dN/dξ
+    i00, i01, i02 = c00 * inv, c01 * inv, c02 * inv
+    i10 = (j12 * j20 - j10 * j22) * inv
+    i11 = (j00 * j22 - j02 * j20) * inv
+    i12 = (j02 * j10 - j00 * j12) * inv
+    i20 = (j10 * j21 - j11 * j20) * inv
+    i21 = (j01 * j20 - j00 * j21) * inv
+    i22 = (j00 * j11 - j01 * j10) * inv
+    for a in range(8):
+        d0, d1, d2 = dn[q, a, 0], dn[q, a, 1], dn[q, a, 2]
+        G[a, 0] = d0 * i00 + d1 * i10 + d2 * i20
+        G[a, 1] = d0 * i01 + d1 * i11 + d2 * i21
+        G[a, 2] = d0 * i02 + d1 * i12 + d2 * i22
+    return det
+
+
 @numba.njit(parallel=True, cache=True, fastmath=False)
 def _element_kernel(x, cells, kmu, phi, rho_g, dn, nq, ke, vol, pore, grav, detmin):
     m = cells.shape[0]
@@ -47,40 +87,11 @@ def _element_kernel(x, cells, kmu, phi, rho_g, dn, nq, ke, vol, pore, grav, detm
         G = np.empty((8, 3))
         KG = np.empty((8, 3))
         for q in range(8):
-            # J_ij = dx_i/dξ_j
-            j00 = j01 = j02 = j10 = j11 = j12 = j20 = j21 = j22 = 0.0
-            for a in range(8):
-                d0, d1, d2 = dn[q, a, 0], dn[q, a, 1], dn[q, a, 2]
-                j00 += xe[a, 0] * d0
-                j01 += xe[a, 0] * d1
-                j02 += xe[a, 0] * d2
-                j10 += xe[a, 1] * d0
-                j11 += xe[a, 1] * d1
-                j12 += xe[a, 1] * d2
-                j20 += xe[a, 2] * d0
-                j21 += xe[a, 2] * d1
-                j22 += xe[a, 2] * d2
-            c00 = j11 * j22 - j12 * j21
-            c01 = j02 * j21 - j01 * j22
-            c02 = j01 * j12 - j02 * j11
-            det = j00 * c00 + j10 * c01 + j20 * c02
+            det = gauss_point_gradients(xe, dn, q, G)
             dmin = min(dmin, det)
             if det <= 0.0:
                 continue
-            inv = 1.0 / det
-            # rows of J^{-1}: (J^{-1})_ji, grad N_a = J^{-T} dN/dξ
-            i00, i01, i02 = c00 * inv, c01 * inv, c02 * inv
-            i10 = (j12 * j20 - j10 * j22) * inv
-            i11 = (j00 * j22 - j02 * j20) * inv
-            i12 = (j02 * j10 - j00 * j12) * inv
-            i20 = (j10 * j21 - j11 * j20) * inv
-            i21 = (j01 * j20 - j00 * j21) * inv
-            i22 = (j00 * j11 - j01 * j10) * inv
             for a in range(8):
-                d0, d1, d2 = dn[q, a, 0], dn[q, a, 1], dn[q, a, 2]
-                G[a, 0] = d0 * i00 + d1 * i10 + d2 * i20
-                G[a, 1] = d0 * i01 + d1 * i11 + d2 * i21
-                G[a, 2] = d0 * i02 + d1 * i12 + d2 * i22
                 for i in range(3):
                     KG[a, i] = (kmu[e, i, 0] * G[a, 0] + kmu[e, i, 1] * G[a, 1]
                                 + kmu[e, i, 2] * G[a, 2])

@@ -33,6 +33,8 @@ import scipy.sparse as sp
 
 from wcm_core import hexgeom
 
+from .assembly import gauss_point_gradients
+
 _DN = np.ascontiguousarray(hexgeom.shape_gradients(hexgeom.GAUSS2))   # (8 qp, 8 nodes, 3)
 
 
@@ -66,40 +68,13 @@ def _element_derivatives(x, cells, p, dp, kmu, dkmu, tau, rho_g, wet, dn, out):
         for i in range(3):
             c[i] = rho_g[i] if wet[e] else 0.0
         for q in range(8):
-            j00 = j01 = j02 = j10 = j11 = j12 = j20 = j21 = j22 = 0.0
-            for a in range(8):
-                d0, d1, d2 = dn[q, a, 0], dn[q, a, 1], dn[q, a, 2]
-                j00 += xe[a, 0] * d0
-                j01 += xe[a, 0] * d1
-                j02 += xe[a, 0] * d2
-                j10 += xe[a, 1] * d0
-                j11 += xe[a, 1] * d1
-                j12 += xe[a, 1] * d2
-                j20 += xe[a, 2] * d0
-                j21 += xe[a, 2] * d1
-                j22 += xe[a, 2] * d2
-            c00 = j11 * j22 - j12 * j21
-            c01 = j02 * j21 - j01 * j22
-            c02 = j01 * j12 - j02 * j11
-            det = j00 * c00 + j10 * c01 + j20 * c02
+            det = gauss_point_gradients(xe, dn, q, G)
             if det <= 0.0:
                 continue
-            inv = 1.0 / det
-            i00, i01, i02 = c00 * inv, c01 * inv, c02 * inv
-            i10 = (j12 * j20 - j10 * j22) * inv
-            i11 = (j00 * j22 - j02 * j20) * inv
-            i12 = (j02 * j10 - j00 * j12) * inv
-            i20 = (j10 * j21 - j11 * j20) * inv
-            i21 = (j01 * j20 - j00 * j21) * inv
-            i22 = (j00 * j11 - j01 * j10) * inv
             for i in range(3):
                 g[i] = 0.0
                 gs[i] = 0.0
             for a in range(8):
-                d0, d1, d2 = dn[q, a, 0], dn[q, a, 1], dn[q, a, 2]
-                G[a, 0] = d0 * i00 + d1 * i10 + d2 * i20
-                G[a, 1] = d0 * i01 + d1 * i11 + d2 * i21
-                G[a, 2] = d0 * i02 + d1 * i12 + d2 * i22
                 for i in range(3):
                     g[i] += p[cells[e, a]] * G[a, i]
                     gs[i] += dp[cells[e, a]] * G[a, i]
