@@ -44,14 +44,14 @@ import math
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError
-from wcm_core.linalg import rigid_modes, smoothed_aggregation, static_pivot_solve
+from wcm_core.linalg import rigid_modes, static_pivot_solve
 from wcm_core.plugins import coupling_schemes
 from wcm_core.schema import Bool, Choice, Float, Int, Regions, Section
 
 from .base import TwoWayCoupling
+from .block_solve import block_gmres
 from .blocks import (
     element_volume_gradients,
     face_coupling_matrix,
@@ -368,34 +368,9 @@ class MonolithicCoupling(TwoWayCoupling):
         return self.skeleton.tool_residual(), sp.csr_matrix(np.array(rows))
 
     def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu, nt=0):
-        """GMRES with the block lower-triangular preconditioner
-        [[K̂, 0], [Gᵀ/Δt, Ŝ]] (K̂, Ŝ one AMG V-cycle each, Ŝ ≈ A + Gᵀ diag(K)⁻¹ G/Δt)."""
-        prm = self.params["newton"]
-        nu = Kff.shape[0]
-        S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
-        B = np.vstack([rigid_modes(x)[fu], np.zeros((nt, 6))])
-        Mk = smoothed_aggregation(Kff.tocsr(), B=B, symmetry="nonsymmetric").aspreconditioner()
-        Ms = smoothed_aggregation(S).aspreconditioner()
-
-        def apply(r):
-            yu = Mk @ r[:nu]
-            yp = Ms @ (r[nu:] - Gt @ yu)
-            return np.concatenate([yu, yp])
-
-        M = spla.LinearOperator(J.shape, matvec=apply)
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        sol, _ = spla.gmres(J, rhs, M=M, rtol=prm["krylov_rtol"], restart=100,
-                            maxiter=20, callback=cb, callback_type="pr_norm")
-        rel = float(np.linalg.norm(J @ sol - rhs)) / max(float(np.linalg.norm(rhs)), 1e-300)
-        if not rel <= 10 * prm["krylov_rtol"]:
-            raise RunError(f"monolithic coupling: block-preconditioned GMRES stopped at "
-                           f"relative residual {rel:.3g} after {count[0]} iterations",
-                           {"scheme": "monolithic"})
-        self.stats["krylov_iterations"] = self.stats.get("krylov_iterations", 0) + count[0]
+        sol, its = block_gmres(Kff, G, Gt, App, J, rhs, rigid_modes(x)[fu], nt,
+                               self.params["newton"]["krylov_rtol"])
+        self.stats["krylov_iterations"] = self.stats.get("krylov_iterations", 0) + its
         return sol
 
     def _commit(self, t, dt, x, cur):
