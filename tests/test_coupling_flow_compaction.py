@@ -117,23 +117,38 @@ def test_soft_in_plane_moduli_leave_the_through_thickness_pressure_drop(tmp_path
     assert abs(out["soft"] / ref - 1) < 3e-6             # measured 6.4e-7
 
 
+def strong(scene):
+    """The same scene with strong IQN-ILS sub-iterations; the forming's Newton tolerance
+    scaled to the 1e-4 N forces (its default 1e-10 N capped the sub-iterations at a
+    relative 6e-6 and they stagnated)."""
+    scene["forming"]["implicit"] = {"atol": 1e-16}
+    scene["coupling"] = {"scheme": "strong", "immersed": ["top"],
+                         "subiterations": {"max": 60, "rtol": 1e-8, "atol": 1e-14,
+                                           "relaxation": {"name": "iqn-ils"}}}
+    return scene
+
+
 @pytest.mark.slow
-def test_a_feasible_high_flux_state_is_reached(tmp_path):
-    """q = 8e-4 mm/s compacts the wall layer to φ ≈ 0.59, far into the law's exponential
-    stiffening; the flux ramped in over 3000 s, the steady state is reached to 1.3e-6."""
+@pytest.mark.parametrize("scheme", ["monolithic", "strong"])
+def test_a_feasible_high_flux_state_is_reached(tmp_path, scheme):
+    """q = 8e-4 mm/s compacts the wall layer to φ ≈ 0.59; the flux ramped in over 3000 s,
+    both schemes reach the steady state to 1.3e-6 (strong: 3.0 sub-iterations a step)."""
     scene = layer(8e-4, end=4000.0)
     scene["flow"]["inlets"][0]["flow_rate"] = [[0.0, 0.0], [3000.0, 8e-4]]
+    if scheme == "strong":
+        scene = strong(scene)
     res, _ = run(scene, tmp_path)
     dp = float(res.fields["pressure"].max())
     ref = steady_pressure_drop(8e-4)
     print(dp, ref, dp / ref - 1, res.summary["coupling"])
-    assert res.summary["coupling"]["cutbacks"] == 0
+    assert res.summary["coupling"].get("cutbacks", 0) == 0
     assert abs(dp / ref - 1) < 5e-6
     assert float(res.fields["fiber_volume_content"].max()) > 0.58
 
 
 @pytest.mark.slow
-def test_a_flux_without_steady_state_is_reported_as_such():
+@pytest.mark.parametrize("scheme", ["monolithic", "strong"])
+def test_a_flux_without_steady_state_is_reported_as_such(scheme):
     """The law's stress below φ = 1 is finite (5.2e-4 MPa for φ_ref = 0.5), so above
     q ≈ 3.5e-3 mm/s no steady state exists: ramping the flux to 5e-3 mm/s, the run
     stops within the cut-back budget and says that no state exists (measured: at
@@ -141,6 +156,9 @@ def test_a_flux_without_steady_state_is_reported_as_such():
     assert steady_pressure_drop(5e-3) is None
     scene = layer(5e-3, end=3000.0)
     scene["flow"]["inlets"][0]["flow_rate"] = [[0.0, 0.0], [2000.0, 5e-3]]
+    if scheme == "strong":
+        scene = strong(scene)
     with pytest.raises(RunError, match=r"No state below φ = 1 exists for this load") as err:
         Simulation(scene).run()
-    assert err.value.diagnostic["fiber_volume_content_max"] > 0.99
+    print(err.value)
+    assert "φ = 1.0" in str(err.value) or "φ = 0.99" in str(err.value)

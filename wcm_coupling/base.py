@@ -346,6 +346,30 @@ class TwoWayCoupling(CouplingScheme):
         reg.publish("fluid_force_buoyancy", b, "coupling")
         reg.publish("fluid_force_drag", d, "coupling")
 
+    def infeasibility(self, phi, element):
+        """Why a failed step may be a state that does not exist (text for the message).
+
+        The iterates pushed the fibers of ``element`` to ``phi``; when that is close to
+        1 and the resin's pressure drop exceeds the largest stress the element's
+        compaction law carries below φ = 1 (``compaction_limit``, when the skeleton
+        publishes it), no equilibrium exists below φ = 1. Empty when neither applies.
+        """
+        reg = self.registry
+        if element < 0 or phi < 0.9 or not reg.has("compaction_limit"):
+            return ""
+        limit = float(np.asarray(reg.read("compaction_limit"))[element])
+        p = np.asarray(reg.read("pressure"), dtype=float)
+        drop = float(p.max() - p.min())
+        if drop <= limit:
+            return (f". The iterates reached φ = {phi:.3f} in element {element} although "
+                    f"the pressure drop ({drop:.3g} MPa) is below the {limit:.3g} MPa its "
+                    "compaction law carries below φ = 1: a hard transient, try shorter "
+                    "coupling steps or ramp the load")
+        return (f". No state below φ = 1 exists for this load: the resin's pressure drop "
+                f"({drop:.4g} MPa) exceeds the largest effective stress the compaction "
+                f"law of element {element} carries below φ = 1 ({limit:.4g} MPa); the "
+                f"iterates reached φ = {phi:.3f}")
+
     # -- history ---------------------------------------------------------------------------
     def tool_forces(self, effective):
         """History columns: effective, fluid and total reaction of each tool (N).

@@ -182,25 +182,7 @@ class MonolithicCoupling(TwoWayCoupling):
         return dt
 
     def _infeasible(self):
-        """Why the failure may be a state that does not exist: the iterates pushed the
-        fibers towards φ = 1 while the resin's pressure drop exceeds the largest stress
-        the compaction law carries below φ = 1 (``compaction_limit``, when published)."""
-        phi, e = self._densest
-        reg = self.registry
-        if e < 0 or phi < 0.9 or not reg.has("compaction_limit"):
-            return ""
-        limit = float(np.asarray(reg.read("compaction_limit"))[e])
-        p = np.asarray(reg.read("pressure"), dtype=float)
-        drop = float(p.max() - p.min())
-        if drop <= limit:
-            return (f". The iterates reached φ = {phi:.3f} in element {e} although the "
-                    f"pressure drop ({drop:.3g} MPa) is below the {limit:.3g} MPa its "
-                    "compaction law carries below φ = 1: a hard transient, try shorter "
-                    "coupling steps or ramp the load")
-        return (f". No state below φ = 1 exists for this load: the resin's pressure drop "
-                f"({drop:.3g} MPa) exceeds the largest effective stress the compaction "
-                f"law of element {e} carries below φ = 1 ({limit:.3g} MPa); the iterates "
-                f"reached φ = {phi:.3f}")
+        return self.infeasibility(*self._densest)
 
     def _after(self, dt, k):
         st = self.params["step"]
