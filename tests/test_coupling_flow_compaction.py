@@ -162,3 +162,14 @@ def test_a_flux_without_steady_state_is_reported_as_such(scheme):
         Simulation(scene).run()
     print(err.value)
     assert "φ = 1.0" in str(err.value) or "φ = 0.99" in str(err.value)
+
+
+def test_a_hard_transient_is_told_apart_from_an_infeasible_load():
+    """8e-4 mm/s switched on at t = 0: a steady state exists (φ_wall = 0.587), but the
+    instantaneous drag on the undrained wall layer drives the iterates to φ → 1 (an open
+    limitation: the ramped flux reaches it). The run stops within the cut-back budget
+    and says it is a hard transient, not a load without equilibrium."""
+    assert steady_pressure_drop(8e-4) is not None
+    with pytest.raises(RunError, match=r"a hard transient, try shorter coupling steps or "
+                                       r"ramp the load"):
+        Simulation(layer(8e-4, end=100.0)).run()
