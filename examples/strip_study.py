@@ -16,7 +16,7 @@ benchmarks/integrators.py); ``explicit`` runs examples/strip.toml (explicit form
 strong coupling), whose damping of 200/s on the scaled mass puts the pressure about 2×
 too high at τ_max = 1e-4 (see the warning in that file). Measured with the monolithic
 scheme (peak pressure / largest u_x at 1.8 s): τ_max = 1e-5: 0.047 MPa / 3.34 mm;
-1e-4: 0.053 MPa / 3.30 mm; 1e-3: 0.111 MPa / 3.06 mm, 3.1–3.2 Newton iterations per step,
+1e-4: 0.053 MPa / 3.32 mm; 1e-3: 0.111 MPa / 3.06 mm, 3.1–3.2 Newton iterations per step,
 no cut-backs (the explicit strong run needs 0.01 s steps at the start with 1e-3).
 """
 
