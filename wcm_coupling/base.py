@@ -143,6 +143,7 @@ class TwoWayCoupling(CouplingScheme):
                            for t in self.tools()}
         self.immersed = None
         self.force_tools = []
+        self.reset_densest()
         reg = self.registry
         reg.declare("fluid_force_buoyancy", "element", (3,), "N/mm^3", "coupling",
                     "Buoyancy share −φ∇p of the fluid force density (output only)")
@@ -346,14 +347,34 @@ class TwoWayCoupling(CouplingScheme):
         reg.publish("fluid_force_buoyancy", b, "coupling")
         reg.publish("fluid_force_drag", d, "coupling")
 
-    def infeasibility(self, phi, element):
+    def reset_densest(self):
+        """Forget the densest iterate (at the start of a coupling step)."""
+        self._densest = (0.0, -1)
+
+    def note_densest(self):
+        """Keep the largest fiber volume content (and its element) of the iterates tried
+        in this step, from the skeleton's published ``fiber_volume_content``."""
+        phi = self.registry.get("fiber_volume_content")
+        if phi is not None and len(phi):
+            e = int(np.argmax(phi))
+            if phi[e] > self._densest[0]:
+                self._densest = (float(phi[e]), e)
+
+    @property
+    def densest(self):
+        """(φ, element) of the densest iterate of this step (φ = 0, element −1: none)."""
+        return self._densest
+
+    def infeasibility(self):
         """Why a failed step may be a state that does not exist (text for the message).
 
-        The iterates pushed the fibers of ``element`` to ``phi``; when that is close to
-        1 and the resin's pressure drop exceeds the largest stress the element's
-        compaction law carries below φ = 1 (``compaction_limit``, when the skeleton
-        publishes it), no equilibrium exists below φ = 1. Empty when neither applies.
+        The step's iterates pushed the fibers of an element to φ (:meth:`note_densest`);
+        when that is close to 1 and the resin's pressure drop exceeds the largest stress
+        the element's compaction law carries below φ = 1 (``compaction_limit``, when the
+        skeleton publishes it), no equilibrium exists below φ = 1. Empty when neither
+        applies.
         """
+        phi, element = self._densest
         reg = self.registry
         if element < 0 or phi < 0.9 or not reg.has("compaction_limit"):
             return ""

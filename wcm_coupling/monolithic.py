@@ -131,15 +131,13 @@ class MonolithicCoupling(TwoWayCoupling):
         self.last_residuals = []
         # per step: the faces the resin loads, those each tool presses on, tool normals
         self.loaded, self.pressed, self.normals = None, [], None
-        self._t = 0.0                     # start of the step being solved
         self._cutbacks_left = self.params["step"]["max_cutbacks"]
-        self._densest = (0.0, -1)
 
     # -- one coupling step --------------------------------------------------------------
     def advance(self, t, dt):
         self.step_index += 1
         self._cutbacks_left = self.params["step"]["max_cutbacks"]
-        self._densest = (0.0, -1)         # largest φ (and its element) of any iterate tried
+        self.reset_densest()
         taken = self._interval(t, dt)
         for m in self.others:
             m.advance(t, taken)
@@ -168,10 +166,10 @@ class MonolithicCoupling(TwoWayCoupling):
             raise RunError(
                 f"monolithic coupling: Newton did not converge at coupling step "
                 f"{self.step_index} (t = {t + dt:g} s, dt = {dt:g} s, {limit}): {why}; "
-                f"last relative residuals (skeleton/resin): {seq}{self._infeasible()}",
+                f"last relative residuals (skeleton/resin): {seq}{self.infeasibility()}",
                 {"scheme": "monolithic", "step": self.step_index, "t": t + dt,
                  "residuals": [list(r) for r in self.last_residuals],
-                 "fiber_volume_content_max": self._densest[0]})
+                 "fiber_volume_content_max": self.densest[0]})
         self._cutbacks_left -= 1
         self.stats["cutbacks"] += 1
         if st["adaptive"]:
@@ -180,9 +178,6 @@ class MonolithicCoupling(TwoWayCoupling):
         while done < dt * (1 - 1e-12):
             done += self._interval(t + done, min(h, dt - done))
         return dt
-
-    def _infeasible(self):
-        return self.infeasibility(*self._densest)
 
     def _after(self, dt, k):
         st = self.params["step"]
@@ -200,7 +195,6 @@ class MonolithicCoupling(TwoWayCoupling):
         reg.publish("external_force", np.zeros((self.mesh.n_nodes, 3)), "coupling")
         if stab > 0:    # τ of the step-start geometry, as the strong scheme's first iterate
             self.publish_stabilisation(stab)
-        self._t = t
         self.publish_held()
         sk.begin_coupled_step(t, dt)
         # the wetted tool faces of the step start carry the resin's load through the step
@@ -228,7 +222,7 @@ class MonolithicCoupling(TwoWayCoupling):
                 return True, k, ""
             if k == prm["max_iterations"] or not math.isfinite(cur["merit"]):
                 break
-            dx, ds, dp = self._correction(sk.tangent(x), cur, dt, x)
+            dx, ds, dp = self._correction(sk.tangent(x), cur, t, dt, x)
             s = 1.0
             travel = sk.tool_travel() if self.force_tools else None
             for _ in range(prm["line_search"] + 1):     # backtracking on the merit
@@ -284,9 +278,7 @@ class MonolithicCoupling(TwoWayCoupling):
         # the volume-source derivative D is built only for a correction, not for line-search
         # trials or the converged iterate
         phi = np.asarray(self.registry.read("fiber_volume_content"), dtype=float)
-        e = int(np.argmax(phi))
-        if phi[e] > self._densest[0]:
-            self._densest = (float(phi[e]), e)
+        self.note_densest()
         return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
                 "fixed": fixed, "free": free, "p": p, "fp": fp, "eu": eu, "ep": ep,
                 "merit": math.hypot(eu, ep), "r_T": r_T, "W": W,
@@ -296,7 +288,7 @@ class MonolithicCoupling(TwoWayCoupling):
                 "rel": (ru / max(su, 1e-300),
                         float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
 
-    def _correction(self, K, cur, dt, x):
+    def _correction(self, K, cur, t, dt, x):
         """Solve the coupled Jacobian system for (Δx, Δs, Δp) on the free unknowns."""
         prm = self.params["newton"]
         fu = np.flatnonzero(cur["free"])
@@ -308,7 +300,7 @@ class MonolithicCoupling(TwoWayCoupling):
                             element_integrals=cur["elem"])
         Gt = D / dt
         if prm["geometry_jacobian"]:    # ∂(A p − b)/∂x on the iterate's geometry
-            Gt = Gt + self.flow.geometry_jacobian(self._t, dt, cur["p"])
+            Gt = Gt + self.flow.geometry_jacobian(t, dt, cur["p"])
         Gt = Gt.tocsr()[fp][:, fu]
         App = cur["A"].tocsr()[fp][:, fp]
         r_u = cur["r_u"][fu]

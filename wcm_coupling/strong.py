@@ -118,12 +118,11 @@ class StrongCoupling(TwoWayCoupling):
         self._last = {}
         self.dt_next = self.params["step"]["initial"]
         self._fill_prev = None
-        self._densest = (0.0, -1)
 
     def advance(self, t, dt):
         """One coupling step; with an adaptive step, cut back and retry on failure."""
         self.publish_held()            # the wetted tool faces of the step start
-        self._densest = (0.0, -1)      # largest φ (and its element) of the step's iterates
+        self.reset_densest()
         states = (self.skeleton.snapshot(), self.flow.snapshot())
         acc_state = self.acc.snapshot()
         p_start = np.array(self.registry.read("pressure"))
@@ -219,7 +218,7 @@ class StrongCoupling(TwoWayCoupling):
                 self.publish_stabilisation(self.params["pressure_stabilisation"])
             try:
                 self.skeleton.advance(t, dt)
-                self._note_densest()
+                self.note_densest()
                 self.flow.advance(t, dt)
             except RunError as exc:
                 # an iterate far from the solution may be unphysical (inverted elements,
@@ -257,21 +256,13 @@ class StrongCoupling(TwoWayCoupling):
             p = self.acc.update(p, pt)
         return False, k, history, "max"
 
-    def _note_densest(self):
-        """Keep the largest fiber volume content of the step's iterates (diagnosis)."""
-        phi = self.registry.get("fiber_volume_content")
-        if phi is not None and len(phi):
-            e = int(np.argmax(phi))
-            if phi[e] > self._densest[0]:
-                self._densest = (float(phi[e]), e)
-
     def _diverged(self, t, dt, k, history, why):
         relax = self.params["subiterations"]["relaxation"]["name"]
         last = ", ".join(f"{a:.3e}" for a, _ in history[-5:])
         raise RunError(
             f"strong coupling ({relax}) diverged at coupling step {self.step_index} "
             f"(t = {t + dt:g} s, dt = {dt:g} s, sub-iteration {k}): {why}; last RMS pressure "
-            f"changes [MPa]: {last}{self.infeasibility(*self._densest)}",
+            f"changes [MPa]: {last}{self.infeasibility()}",
             {"scheme": "strong", "relaxation": relax, "step": self.step_index, "t": t + dt,
              "iteration": k, "residuals_abs": [a for a, _ in history],
              "residuals_rel": [b for _, b in history]})

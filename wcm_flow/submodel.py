@@ -113,6 +113,7 @@ class FlowSubmodel(Submodel):
         self.rigid = not any(registry.has(f) for f in GEOMETRY_FIELDS)
         self._cache = None
         self._jacobian = None   # GeometryJacobian, built on first use (monolithic)
+        self._system = None     # (geometry it was assembled on, assembly) of saturated_system
         self.pressure_solve = PressureSolve(self.pattern, self.solver,
                                             self.boundary.pressure_nodes, self.rigid)
         self.stats = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
@@ -221,6 +222,8 @@ class FlowSubmodel(Submodel):
             over the step or the published ``volume_rate`` (:attr:`source_is_pore_volume`).
         """
         geo = self._assemble()
+        if not self.rigid:   # geometry_jacobian at the same iterate reuses this assembly
+            self._system = ([np.array(a, copy=True) for a in self._geometry()], geo)
         asm = geo["asm"]
         data = asm.data
         t1 = t + dt
@@ -255,8 +258,11 @@ class FlowSubmodel(Submodel):
         scipy.sparse.csr_matrix (n × 3n)
             mm³/(s·mm) per node and position component, node-major columns.
         """
-        geo = self._assemble()
         x, phi, frames = self._geometry()
+        # the assembly of saturated_system when the geometry has not moved since
+        same = self._system is not None and all(
+            np.array_equal(a, b) for a, b in zip(self._system[0], (x, phi, frames)))
+        geo = self._system[1] if same else self._assemble()
         phi = np.asarray(phi, dtype=float)
         mu = self.params["viscosity"]
         # ∂(K/μ)/∂φ by central differences of the law (its principal values are smooth)

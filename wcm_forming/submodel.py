@@ -73,7 +73,9 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         super().declare(registry, mesh)
         declare_fields(registry, self.section)
         registry.require("initial_fiber_volume_content", by=self.section)
-        if self.materials and all(c is not None for c in make_laws(self.materials)[1]):
+        # the laws once, for the declarations and the set-up
+        self.membrane, self.compaction = make_laws(self.materials)
+        if self.materials and all(c is not None for c in self.compaction):
             registry.declare("compaction_limit", "element", (), "MPa", self.section,
                              "Largest stress the element's compaction law carries below "
                              "φ = 1 (a load above it has no equilibrium state)")
@@ -94,7 +96,6 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
             raise SceneError([("mesh", "material frames must be right-handed orthonormal "
                                        "(rows fiber a, perpendicular b, normal n = a × b)")])
         self.phi0 = np.array(registry.read("initial_fiber_volume_content"), dtype=float)
-        self.membrane, self.compaction = make_laws(self.materials)
         mat = material_of_elements(self.materials, mesh)
         diag = np.array([np.diag(law.small_strain_stiffness())[:3] for law in self.membrane])
         self.hg_moduli = diag[mat]
