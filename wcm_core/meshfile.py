@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 import xml.sax.saxutils
 
-import meshio
 import numpy as np
 
 from . import hexgeom
@@ -37,6 +36,8 @@ def read_mesh(path):
         scene sets per-set fiber angles.
     """
     try:
+        import meshio  # lazy: only reading/writing mesh files needs it
+
         m = meshio.read(path)
     except Exception as exc:
         raise MeshError(f"mesh file '{path}' could not be read: {exc}") from exc
@@ -129,6 +130,8 @@ def write_vtu(path, mesh, points=None, point_data=None, cell_data=None):
           (cell_data or {}).items()}
     pd = {k: np.asarray(v).reshape(mesh.n_nodes, -1).squeeze() for k, v in
           (point_data or {}).items()}
+    import meshio
+
     m = meshio.Mesh(pts, [("hexahedron", mesh.cells)], point_data=pd, cell_data=cd)
     tmp = f"{path}.tmp.vtu"
     meshio.write(tmp, m, file_format="vtu")

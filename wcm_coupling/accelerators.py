@@ -21,6 +21,7 @@ The history is part of :meth:`snapshot` so that a restart continues identically.
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import qr, qr_delete, qr_insert, solve_triangular
 
 from wcm_core.plugins import Registry
 from wcm_core.schema import Float, Int, Section
@@ -93,7 +94,16 @@ class AitkenRelaxation(Accelerator):
 
 @relaxations.register("iqn-ils")
 class IQNILS(Accelerator):
-    """Interface quasi-Newton, inverse least squares (IQN-ILS)."""
+    """Interface quasi-Newton, inverse least squares (IQN-ILS).
+
+    The QR factorisation of V is kept from one update to the next: a new column enters
+    by one Givens update (:func:`scipy.linalg.qr_insert`), columns that leave the
+    history (reuse, ``max_columns``) are the trailing ones, i.e. a truncation. The filter
+    drops the first column with |R_ii| < filter·|R|, then looks again, as a
+    re-factorisation without that column would, but each drop is a downdate
+    (:func:`scipy.linalg.qr_delete`) of a copy instead of a new QR; α then comes from
+    R α = −Qᵀ r.
+    """
 
     parameters = Section({
         "omega": Float(0.1, "Relaxation of the first iteration (no history yet).", gt=0, le=1),
@@ -108,6 +118,7 @@ class IQNILS(Accelerator):
         self._steps = []            # columns of earlier coupling steps: list of (V, W)
         self._V, self._W = [], []   # this step's columns
         self._r_old = self._xt_old = None
+        self._qr = None             # (Q, R) economic, of V before the filter
 
     def start_step(self):
         if self._V:
@@ -119,43 +130,74 @@ class IQNILS(Accelerator):
 
     def update(self, x, x_tilde):
         r = x_tilde - x
-        if self._r_old is not None:
+        new = self._r_old is not None
+        if new:
             self._V.insert(0, r - self._r_old)
             self._W.insert(0, x_tilde - self._xt_old)
         self._r_old, self._xt_old = r.copy(), x_tilde.copy()
-        V, W = self._matrices(len(r))
-        if V is None:
+        m = self._columns(len(r))
+        if m == 0:
+            self._qr = None
             self.omega = self.params.get("omega", 0.1)
             return x + self.omega * r
-        V, W = self._filtered(V, W)
-        alpha, *_ = np.linalg.lstsq(V, -r, rcond=None)
+        Q, R, kept = self._filtered(self._factor(m, new))
+        alpha = solve_triangular(R, -(Q.T @ r))
         self.omega = None
+        W = self._w_columns(kept)
         return x_tilde + W @ alpha
 
-    def _matrices(self, n):
-        cols_v = list(self._V) + [c for V, _ in reversed(self._steps) for c in V.T]
-        cols_w = list(self._W) + [c for _, W in reversed(self._steps) for c in W.T]
-        m = min(len(cols_v), self.params.get("max_columns", 50), n)
-        if m == 0:
-            return None, None
-        return np.array(cols_v[:m]).T, np.array(cols_w[:m]).T
+    def _columns(self, n):
+        """Number of columns of V: this step's, then earlier steps' (newest first)."""
+        total = len(self._V) + sum(V.shape[1] for V, _ in self._steps)
+        return min(total, self.params.get("max_columns", 50), n)
 
-    def _filtered(self, V, W):
+    def _v_columns(self, m):
+        cols = list(self._V[:m])
+        for V, _ in reversed(self._steps):
+            if len(cols) >= m:
+                break
+            cols.extend(V.T[:m - len(cols)])
+        return np.array(cols).T
+
+    def _w_columns(self, idx):
+        cols = list(self._W) + [c for _, W in reversed(self._steps) for c in W.T]
+        return np.array([cols[i] for i in idx]).T
+
+    def _factor(self, m, new):
+        """(Q, R) of the first m columns of V: the stored factorisation with the new
+        column inserted in front and the trailing columns cut (the factorisation of a
+        column prefix is the prefix of the factorisation)."""
+        k = 0 if self._qr is None else self._qr[1].shape[1]
+        if self._qr is None or k < m - (1 if new else 0):   # (first update)
+            Q, R = qr(self._v_columns(m), mode="economic")
+        elif new:
+            j = m - 1
+            Q, R = qr_insert(self._qr[0][:, :j], self._qr[1][:j, :j], self._V[0], 0,
+                             which="col")
+        else:
+            Q, R = self._qr[0][:, :m], self._qr[1][:m, :m]
+        self._qr = (Q, R)
+        return Q, R
+
+    def _filtered(self, qr_v):
+        """Drop nearly dependent columns; returns (Q, R, kept column indices)."""
+        Q, R = qr_v
+        kept = np.arange(R.shape[1])
         eps = self.params.get("filter", 1e-10)
-        while V.shape[1] > 1:
-            _, R = np.linalg.qr(V)
+        while R.shape[1] > 1:
             d = np.abs(np.diag(R))
             bad = np.flatnonzero(d < eps * np.linalg.norm(R))
             if not bad.size:
                 break
-            keep = np.ones(V.shape[1], dtype=bool)
-            keep[bad[0]] = False
-            V, W = V[:, keep], W[:, keep]
-        return V, W
+            Q, R = qr_delete(Q, R, int(bad[0]), 1, which="col")
+            kept = np.delete(kept, bad[0])
+        return Q, R, kept
 
     def snapshot(self):
         return {"_steps": [(V.copy(), W.copy()) for V, W in self._steps],
                 "_V": [v.copy() for v in self._V], "_W": [w.copy() for w in self._W],
                 "_r_old": None if self._r_old is None else self._r_old.copy(),
                 "_xt_old": None if self._xt_old is None else self._xt_old.copy(),
+                "_qr": None if self._qr is None else (self._qr[0].copy(),
+                                                     self._qr[1].copy()),
                 "omega": self.omega}

@@ -17,7 +17,23 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
-from .fluid_force import N_FACE, N_GAUSS, face_gauss, volume_gauss
+from .fluid_force import _DN, N_FACE, N_GAUSS, face_gauss
+from .kernels import element_integrals
+from .patterns import CooPattern
+
+#: the last CooPattern per (kind, n_nodes) with the connectivity it was built for
+_PATTERNS = {}
+
+
+def _pattern(kind, conn, n_nodes, rows_cols):
+    """The CooPattern of ``kind`` on connectivity ``conn`` (cached while conn is equal)."""
+    hit = _PATTERNS.get((kind, n_nodes))
+    if hit is not None and hit[0].shape == conn.shape and np.array_equal(hit[0], conn):
+        return hit[1]
+    rows, cols, shape = rows_cols()
+    pat = CooPattern(rows, cols, shape)
+    _PATTERNS[(kind, n_nodes)] = (np.array(conn, copy=True), pat)
+    return pat
 
 
 def volume_coupling_matrix(mesh, x):
@@ -67,11 +83,13 @@ def face_coupling_matrix(x, faces, n_nodes):
         return sp.csr_matrix((3 * n_nodes, n_nodes))
     nda = face_gauss(x[faces])                                   # (k, q, 3)
     fe = np.einsum("qa,qb,kqi->kaib", N_FACE, N_FACE, nda)       # (k, 4, 3, 4)
-    rows = (3 * faces[:, :, None, None] + np.arange(3)[None, None, :, None])
-    rows = np.broadcast_to(rows, fe.shape)
-    cols = np.broadcast_to(faces[:, None, None, :], fe.shape)
-    return sp.csr_matrix((fe.ravel(), (rows.ravel(), cols.ravel())),
-                         shape=(3 * n_nodes, n_nodes))
+
+    def rows_cols():
+        shape = fe.shape
+        rows = (3 * faces[:, :, None, None] + np.arange(3)[None, None, :, None])
+        return (np.broadcast_to(rows, shape), np.broadcast_to(faces[:, None, None, :], shape),
+                (3 * n_nodes, n_nodes))
+    return _pattern("face", np.asarray(faces), n_nodes, rows_cols).matrix(fe)
 
 
 def element_volume_gradients(x, cells):
@@ -84,19 +102,20 @@ def element_volume_gradients(x, cells):
     vea : ndarray (m, 8)
         ∫_e N_a dv.
     """
-    g, det = volume_gauss(x[cells])                              # (m, q, 8, 3), (m, q)
-    return np.einsum("qa,mq,mqbi->mabi", N_GAUSS, det, g), det @ N_GAUSS
+    ge, vea, _ = element_integrals(x, cells, N_GAUSS, _DN)     # compiled (kernels.py)
+    return ge, vea
 
 
 def volume_coupling_from(ge, cells, n_nodes):
     """G_v (3n × n) from the element integrals ``ge`` of :func:`element_volume_gradients`:
     G_v[3b + i, a] = Σ_e ∫_e N_a ∂N_b/∂x_i dv (:func:`volume_coupling_matrix` without a
     scikit-fem basis)."""
-    m = len(cells)
-    rows = np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3))
-    cols = np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3))
-    return sp.csr_matrix((ge.ravel(), (rows.ravel(), cols.ravel())),
-                         shape=(3 * n_nodes, n_nodes))
+    def rows_cols():
+        m = len(cells)
+        return (np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3)),
+                np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3)),
+                (3 * n_nodes, n_nodes))
+    return _pattern("volume", cells, n_nodes, rows_cols).matrix(ge)
 
 
 def source_jacobian(x, cells, phi, pore=True, element_integrals=None):
@@ -133,11 +152,14 @@ def source_jacobian(x, cells, phi, pore=True, element_integrals=None):
         dve = ge.sum(axis=1)                                     # (m, 8, 3) ∫_e ∇N_b dv
         ge = ((1.0 - phi)[:, None, None, None] * ge
               + (phi[:, None] * vea / ve[:, None])[:, :, None, None] * dve[:, None])
-    m = len(cells)
-    rows = np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3))
-    cols = np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3))
     n = int(x.shape[0])
-    return sp.csr_matrix((ge.ravel(), (rows.ravel(), cols.ravel())), shape=(n, 3 * n))
+
+    def rows_cols():
+        m = len(cells)
+        return (np.broadcast_to(cells[:, :, None, None], (m, 8, 8, 3)),
+                np.broadcast_to(3 * cells[:, None, :, None] + np.arange(3), (m, 8, 8, 3)),
+                (n, 3 * n))
+    return _pattern("source", cells, n, rows_cols).matrix(ge)
 
 
 __all__ = ["element_volume_gradients", "face_coupling_matrix", "source_jacobian",

@@ -24,6 +24,8 @@ import numpy as np
 
 from wcm_core import hexgeom
 
+from .kernels import volume_gauss_compiled
+
 #: shape functions at the 2 × 2 × 2 Gauss points (8 qp, 8 nodes); the weights are 1
 N_GAUSS = hexgeom.shape_functions(hexgeom.GAUSS2)
 _DN = hexgeom.shape_gradients(hexgeom.GAUSS2)         # (8 qp, 8 nodes, 3)
@@ -38,10 +40,10 @@ _DNT = 0.25 * _CORNERS[:, 1] * (1 + _S[:, None] * _CORNERS[:, 0])
 def volume_gauss(x):
     """Physical shape-function gradients (m, q, 8, 3) and det J (m, q) at the 2 × 2 × 2
     Gauss points of hexahedra with corners x (m, 8, 3)."""
-    J = np.einsum("mai,qaj->mqij", x, _DN)           # dx_i/dξ_j
-    det = np.linalg.det(J)
-    inv = np.linalg.inv(J)                           # dξ_j/dx_i
-    return np.einsum("qaj,mqji->mqai", _DN, inv), det
+    m = len(x)
+    # compiled (wcm_coupling.kernels): the einsum/inv/det version cost ~10× more here
+    return volume_gauss_compiled(np.reshape(x, (8 * m, 3)),
+                                 np.arange(8 * m, dtype=np.int64).reshape(m, 8), _DN)
 
 
 def face_gauss(xf):

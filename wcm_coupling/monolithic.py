@@ -61,6 +61,7 @@ from .blocks import (
     volume_coupling_from,
     volume_coupling_matrix,
 )
+from .coupled_direct import CoupledDirectSolver
 from .log import CouplingLog
 
 
@@ -75,6 +76,9 @@ class MonolithicCoupling(TwoWayCoupling):
     """Coupled u–p Newton for the implicit forming integrator (module doc)."""
 
     time_schemes = ("backward-euler", "bdf2")
+    #: direct solves on the cached pattern (coupled_direct); False: the sliced-and-bmat
+    #: assembly of the same matrix (kept for the comparison in tests and benchmarks)
+    cached_pattern = True
 
     parameters = Section({
         "newton": Section({
@@ -146,6 +150,7 @@ class MonolithicCoupling(TwoWayCoupling):
         # per step: the faces the resin loads, those each tool presses on, tool normals
         self.loaded, self.pressed, self.normals = None, [], None
         self._cutbacks_left = self.params["step"]["max_cutbacks"]
+        self._direct = None
 
     def _setup_time_scheme(self):
         """Hand ``time_scheme`` to the flow, which owns the resin balance's derivatives."""
@@ -293,7 +298,9 @@ class MonolithicCoupling(TwoWayCoupling):
             Gv = volume_coupling_matrix(self.mesh, x)
         else:
             Gv = volume_coupling_from(elem[0], self.mesh.cells, nn)
-        G = Gv - face_coupling_matrix(x, self.loaded, nn)
+        if self.loaded is not None and len(self.loaded):
+            Gv = Gv - face_coupling_matrix(x, self.loaded, nn)
+        G = Gv
         try:
             A, b, fixed, p_fix, s = self.flow.saturated_system(t, dt)
         except RunError:   # e.g. a Gauss point inverted that the one-point element misses
@@ -341,8 +348,6 @@ class MonolithicCoupling(TwoWayCoupling):
         prm = self.params["newton"]
         fu = np.flatnonzero(cur["free"])
         fp = np.flatnonzero(~cur["fixed"])
-        Kff = K[fu][:, fu]
-        G = cur["G"].tocsr()[fu][:, fp]
         D = source_jacobian(x, self.mesh.cells, cur["phi"],
                             pore=self.flow.source_is_pore_volume,
                             element_integrals=cur["elem"])
@@ -350,13 +355,18 @@ class MonolithicCoupling(TwoWayCoupling):
                   else self.flow.source_step(dt))      # BDF2: α D/Δt
         if prm["geometry_jacobian"]:    # ∂(A p − b)/∂x on the iterate's geometry
             Gt = Gt + self.flow.geometry_jacobian(t, dt, cur["p"])
+        nt = len(cur["r_T"])
+        if (self.cached_pattern and not nt
+                and len(fu) + len(fp) <= prm["direct_max_dofs"]):
+            return self._direct_on_pattern(K, Gt, cur, x, dt, fu, fp)
+        Kff = K[fu][:, fu]
+        G = cur["G"].tocsr()[fu][:, fp]
         Gt = Gt.tocsr()[fp][:, fu]
         App = cur["A"].tocsr()[fp][:, fp]
         # round-off levels of both residuals (positions and pressure to ε, the pore volumes
         # to ε V): the derived tolerances never ask for less (wcm_core.tolerance)
         self._set_floors(Kff, App, x, cur["p"], dt)
         r_u = cur["r_u"][fu]
-        nt = len(cur["r_T"])
         if nt:   # force-controlled tools: their travels join the skeleton unknowns
             Kus, Ksu, Kss = self.skeleton.tool_blocks()
             Kff = sp.bmat([[Kff, Kus[fu]], [Ksu[:, fu], Kss]], format="csr")
@@ -376,11 +386,33 @@ class MonolithicCoupling(TwoWayCoupling):
             sol = w * static_pivot_solve((W @ J @ W).tocsc(), w * rhs)
         else:
             sol = self._block_gmres(Kff, G, Gt, App, J.tocsr(), rhs, x, fu, nt)
+        return self._split(sol, fu, fp, nt)
+
+    def _split(self, sol, fu, fp, nt):
         dx = np.zeros(3 * self.mesh.n_nodes)
         dx[fu] = sol[:len(fu)]
         dp = np.zeros(self.mesh.n_nodes)
         dp[fp] = sol[len(fu) + nt:]
         return dx, sol[len(fu):len(fu) + nt], dp
+
+    def _direct_on_pattern(self, K, Gt, cur, x, dt, fu, fp):
+        """The direct branch of :meth:`_correction` on the cached pattern
+        (:mod:`wcm_coupling.coupled_direct`): the same matrix, scaling, floors and solve
+        without building the sliced blocks."""
+        if self._direct is None:
+            self._direct = CoupledDirectSolver()
+        data = self._direct.assemble(K, cur["G"], Gt, cur["A"], fu, fp)
+        # the floors of _set_floors from the blocks' rows; V_max from the element
+        # integrals (Σ_a ∫ N_a dv = the element volume)
+        vol = float(cur["elem"][1].sum(axis=1).max()) if self.mesh.n_elements else 0.0
+        nu, n = len(fu), len(fp)
+        c = ROUNDOFF_FACTOR * EPS
+        self.floors = (c * self._direct.row_abs_max(data, 0) * float(np.abs(x).max())
+                       * math.sqrt(max(nu, 1)),
+                       c * self._direct.row_abs_max(data, 1) * float(np.abs(cur["p"]).max())
+                       * math.sqrt(max(n, 1)) + c * vol / dt * math.sqrt(max(n, 1)))
+        rhs = -np.concatenate([cur["r_u"][fu], cur["r_p"][fp]])
+        return self._split(self._direct.solve(data, rhs), fu, fp, 0)
 
     def _tool_terms(self, x, p):
         """Residuals (k,) of the force-controlled tools (contact + resin along n − F) and

@@ -24,7 +24,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from wcm_core.protocols import DrainedFlow
 
@@ -67,6 +66,8 @@ def scene_numbers(scheme):
     if len(drained) == 0:
         L = np.full(3, math.inf)
     else:
+        from scipy.spatial import cKDTree  # lazy: scipy.spatial costs ~0.3 s to import
+
         _, near = cKDTree(x[drained]).query(x)
         L = np.abs(x - x[drained][near]).max(axis=0)
         L = np.where(L > 0.5 * h, L, math.inf)

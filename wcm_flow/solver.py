@@ -23,7 +23,6 @@ import time
 
 import numpy as np
 import scipy.sparse.linalg as spla
-from pyamg.relaxation.smoothing import change_smoothers
 
 from wcm_core.errors import RunError
 from wcm_core.linalg import smoothed_aggregation
@@ -261,6 +260,8 @@ class AMGSolver:
             # (forward) sweep: the preconditioner turns non-symmetric and CG stalls. Swap
             # the fine matrix and set the symmetric smoothers again instead.
             self.ml.levels[0].A = A
+            from pyamg.relaxation.smoothing import change_smoothers  # lazy: ~0.1 s import
+
             change_smoothers(self.ml, PRE, POST)
             self.stats["setup_time"] += time.perf_counter() - t0
         t0 = time.perf_counter()

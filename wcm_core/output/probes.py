@@ -10,7 +10,6 @@ from __future__ import annotations
 import os
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from .. import hexgeom
 from ..errors import SceneError
@@ -36,6 +35,8 @@ def locate(mesh, points, xyz, candidates=16, tol=1e-8):
     """
     xyz = np.atleast_2d(np.asarray(xyz, dtype=float))
     k = min(candidates, mesh.n_elements)
+    from scipy.spatial import cKDTree  # lazy: ~0.3 s to import, only probes need it
+
     tree = cKDTree(points[mesh.cells].mean(axis=1))
     _, cand = tree.query(xyz, k=k)
     cand = cand.reshape(len(xyz), k)
