@@ -168,14 +168,20 @@ class IQNILS(Accelerator):
         column inserted in front and the trailing columns cut (the factorisation of a
         column prefix is the prefix of the factorisation)."""
         k = 0 if self._qr is None else self._qr[1].shape[1]
+        Q = R = None
         if self._qr is None or k < m - (1 if new else 0):   # (first update)
-            Q, R = qr(self._v_columns(m), mode="economic")
+            pass
         elif new:
             j = m - 1
-            Q, R = qr_insert(self._qr[0][:, :j], self._qr[1][:j, :j], self._V[0], 0,
-                             which="col")
+            try:
+                Q, R = qr_insert(self._qr[0][:, :j], self._qr[1][:j, :j], self._V[0], 0,
+                                 which="col")
+            except np.linalg.LinAlgError:   # the column lies in span(Q): no economic update
+                pass
         else:
             Q, R = self._qr[0][:, :m], self._qr[1][:m, :m]
+        if Q is None:
+            Q, R = qr(self._v_columns(m), mode="economic")
         self._qr = (Q, R)
         return Q, R
 
@@ -190,6 +196,8 @@ class IQNILS(Accelerator):
             if not bad.size:
                 break
             Q, R = qr_delete(Q, R, int(bad[0]), 1, which="col")
+            k = R.shape[1]      # (a square Q is taken for a full QR: R keeps a zero row)
+            Q, R = Q[:, :k], R[:k]
             kept = np.delete(kept, bad[0])
         return Q, R, kept
 
