@@ -150,3 +150,29 @@ def test_monolithic_cached_pattern_equals_the_sliced_assembly(monkeypatch):
     # Newton converged to rtol 1e-8 either way; the two corrections differ by round-off
     assert np.abs(p1 - p0).max() < 1e-9 * np.abs(p0).max()
     assert np.abs(u1 - u0).max() < 1e-9 * np.abs(u0).max()
+
+
+def test_compiled_element_volumes_equal_hexgeom():
+    from wcm_flow.element_volumes import volumes
+
+    rng = np.random.default_rng(3)
+    x = hexgeom.CORNERS[None] * np.array([1.0, 2.0, 0.5]) + 0.1 * rng.normal(size=(6, 8, 3))
+    pts, cells = x.reshape(-1, 3), np.arange(48).reshape(6, 8)
+    assert np.abs(volumes(pts, cells) - hexgeom.volumes(pts, cells)).max() < 1e-14
+
+
+def test_direct_pressure_solve_on_the_cached_free_block_equals_slicing():
+    from wcm_flow.solver import DirectSolver
+
+    n = 30
+    A = (sp.random(n, n, 0.2, random_state=5) + 10 * sp.identity(n)).tocsr()
+    free = np.ones(n, dtype=bool)
+    free[[0, 7, 19]] = False
+    b = np.arange(n, dtype=float)
+    s = DirectSolver({})
+    for scale in (1.0, 2.0):    # the second solve reuses the map
+        x = s.solve(scale * A, b, free=free)
+        idx = np.flatnonzero(free)
+        ref = b / (scale * A).diagonal()
+        ref[idx] = np.linalg.solve((scale * A)[idx][:, idx].toarray(), b[idx])
+        assert np.abs(x - ref).max() < 1e-12 * np.abs(ref).max()

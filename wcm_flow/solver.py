@@ -22,6 +22,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError
@@ -117,6 +118,27 @@ class DirectSolver:
     def __init__(self, params):
         self.params = params
         self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0}
+        self._block = None      # (free mask, indptr, indices, idx, CSC map) of the last solve
+
+    def _free_block(self, A, free):
+        """``A[free][:, free]`` as CSC; the positions of its entries in A's data are kept
+        while the free set and A's pattern stay (fancy indexing and the CSC conversion
+        cost more than the factorisation on small meshes)."""
+        A = A.tocsr()
+        c = self._block
+        if not (c is not None and np.array_equal(c[0], free)
+                and (c[1] is A.indptr or np.array_equal(c[1], A.indptr))
+                and (c[2] is A.indices or np.array_equal(c[2], A.indices))):
+            idx = np.flatnonzero(free)
+            marks = sp.csr_matrix((np.arange(1, A.nnz + 1, dtype=float), A.indices,
+                                   A.indptr), shape=A.shape)
+            M = marks[idx][:, idx].tocsc()
+            M.sort_indices()
+            c = self._block = (free.copy(), A.indptr.copy(), A.indices.copy(), idx,
+                               M.data.astype(np.int64) - 1, M.indices, M.indptr)
+        idx, pos, indices, indptr = c[3], c[4], c[5], c[6]
+        Aff = sp.csc_matrix((A.data[pos], indices, indptr), shape=(len(idx), len(idx)))
+        return idx, Aff
 
     def solve(self, A, b, x0=None, free=None):
         """Solve ``A x = b``.
@@ -145,8 +167,8 @@ class DirectSolver:
             x = spla.spsolve(A.tocsc(), b)
         else:
             x = b / A.diagonal()
-            idx = np.flatnonzero(free)
-            x[idx] = spla.spsolve(A[idx][:, idx].tocsc(), b[idx])
+            idx, Aff = self._free_block(A, free)
+            x[idx] = spla.spsolve(Aff, b[idx])
         r = np.linalg.norm(A @ x - b)
         nb = np.linalg.norm(b)
         self.stats.update(iterations=0, residual=float(r / nb) if nb > 0 else float(r),

@@ -25,11 +25,12 @@ import time
 
 import numpy as np
 
-from wcm_core import Submodel, hexgeom, register_submodel
+from wcm_core import Submodel, register_submodel
 from wcm_core.errors import RunError
 
 from . import solver as _solver
 from .assembly import DarcyPattern
+from .element_volumes import volumes as element_volumes
 from .fill import FrontProbe, fill_step_limit, limit_front_outflow, positive_couplings
 from .geometry_jacobian import GeometryJacobian
 from .inlets import Boundary
@@ -311,7 +312,7 @@ class FlowSubmodel(Submodel):
         h = 1e-7 * np.minimum(phi, 1.0 - phi)
         dk = (permeability_tensors(self.law, phi + h, frames)
               - permeability_tensors(self.law, phi - h, frames)) / (2.0 * h * mu)[:, None, None]
-        vol = hexgeom.volumes(np.asarray(x, dtype=float), self.mesh.cells)
+        vol = element_volumes(x, self.mesh.cells)       # compiled hexgeom.volumes
         dkmu_dv = dk * (-phi / vol)[:, None, None]      # ∂φ_e/∂V_e = −φ_e/V_e
         tau = self.registry.get("pressure_stabilisation") if self.registry.has(
             "pressure_stabilisation") else None
