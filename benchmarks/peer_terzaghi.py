@@ -13,7 +13,9 @@ resolutions (nx doubles, Δt halves). Per run, each in its own Python process:
   uniform compaction φ = φ0 h0/h (tests/refs/squeeze);
 - the whole-process wall time (start of Python to exit: imports, numba cache loads,
   set-up, run) and the solve time (the time-step loop alone), the time per step;
-- the load average of the machine (2 cores shared with other jobs: times scale with it).
+- the CPU time of both (the machine's 2 cores are shared with other jobs: the wall time
+  scales with the load average, printed next to it; the CPU time much less);
+- with ``--base``, the ratios previous/now of the same run (wall, CPU per step).
 
 ``--base DIR`` runs the code before issue 14 (a source tree of it) in the same run,
 ``--old`` the sliced-and-``bmat`` assembly of the coupled Jacobian
@@ -31,6 +33,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import time
@@ -55,21 +58,19 @@ RECORDED = {
 
 
 def one_terzaghi(nz, dt, old):
-    import numpy as np
-
     from wcm_coupling.cases import run_terzaghi, terzaghi_scene
     from wcm_coupling.monolithic import MonolithicCoupling
 
     MonolithicCoupling.cached_pattern = not old
     s = terzaghi_scene(scheme="monolithic", nz=nz, dt=dt, end=5.0)
     s["forming"] = {"integrator": "implicit"}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     out, res = run_terzaghi(s)
     solve = time.perf_counter() - t0
     c = res.summary["coupling"]
     return {"error": float(max(v[0] for v in out.values())), "solve_s": solve,
-            "steps": int(c["steps"]), "newton_mean": float(c["mean_iterations"]),
-            "finite": bool(np.isfinite(solve))}
+            "solve_cpu_s": time.process_time() - c0,
+            "steps": int(c["steps"]), "newton_mean": float(c["mean_iterations"])}
 
 
 def one_strip(nx, dt, old):
@@ -83,7 +84,7 @@ def one_strip(nx, dt, old):
     s = squeeze_strip_scene("blocked", nx=nx, dt=dt)
     s["coupling"] = {"scheme": "monolithic"}
     s["forming"] = {"integrator": "implicit"}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim = Simulation(s)
     line = bottom_line(sim.mesh)
     x = sim.mesh.points[line, 0]
@@ -91,13 +92,14 @@ def one_strip(nx, dt, old):
         sim.step()
     p = np.asarray(sim.registry.read("pressure"))[line]
     c = sim.finish().summary["coupling"]
-    solve = time.perf_counter() - t0
+    solve, solve_cpu = time.perf_counter() - t0, time.process_time() - c0
     r = ref("squeeze")["inputs"]
     h = r["h0"] - r["v"] * sim.t
     phi = r["phi0"] * r["h0"] / h
     k = 0.008 * np.exp(-14.28 * phi)          # K_law of the reference
     pex = r["mu"] * r["v"] * (r["L"] ** 2 - x**2) / (2.0 * k * h)
     return {"error": float(np.abs(p - pex).max() / pex[0]), "solve_s": solve,
+            "solve_cpu_s": solve_cpu,
             "steps": int(c["steps"]), "newton_mean": float(c["mean_iterations"])}
 
 
@@ -109,28 +111,35 @@ def run_case(case, n, dt, old, base=None):
         cmd.append("--old")
     env = dict(os.environ)
     env["PYTHONPATH"] = (base or ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     out = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False)
     wall = time.perf_counter() - t0
+    ru1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = ru1.ru_utime + ru1.ru_stime - ru.ru_utime - ru.ru_stime
     if out.returncode:
         raise SystemExit(f"{case} n = {n}: failed\n{out.stderr[-2000:]}")
     row = json.loads(out.stdout.strip().splitlines()[-1])
-    row.update({"case": case, "n": n, "dt": dt, "wall_s": wall, "load": os.getloadavg()[0],
+    row.update({"case": case, "n": n, "dt": dt, "wall_s": wall, "cpu_s": cpu,
+                "load": os.getloadavg()[0],
                 "path": "base" if base else "sliced" if old else "cached"})
     return row
 
 
 def table(rows, recorded=False):
     head = (f"{'path':>7} {'n':>4} {'dt_s':>10} {'steps':>6} {'error':>9} {'wall_s':>7} "
-            f"{'solve_s':>8} {'ms/step':>8} {'newton':>6} {'load':>5}")
+            f"{'cpu_s':>7} {'solve_s':>8} {'solve_cpu':>9} {'ms/step':>8} {'cpu_ms/st':>9} "
+            f"{'newton':>6} {'load':>5}")
     if recorded:
         head += f" {'old_wall':>8} {'ratio':>6} {'old_ms/step':>11} {'step_ratio':>10} " \
                 f"{'OGS_wall':>8} {'vs_OGS':>6}"
     print(head)
     for r in rows:
         ms = 1e3 * r["solve_s"] / max(r["steps"], 1)
+        cms = 1e3 * r["solve_cpu_s"] / max(r["steps"], 1)
         line = (f"{r['path']:>7} {r['n']:>4} {r['dt']:>10.6g} {r['steps']:>6} "
-                f"{r['error']:>9.2e} {r['wall_s']:>7.2f} {r['solve_s']:>8.2f} {ms:>8.2f} "
+                f"{r['error']:>9.2e} {r['wall_s']:>7.2f} {r['cpu_s']:>7.2f} "
+                f"{r['solve_s']:>8.2f} {r['solve_cpu_s']:>9.2f} {ms:>8.2f} {cms:>9.2f} "
                 f"{r['newton_mean']:>6.2f} {r['load']:>5.1f}")
         if recorded and r.get("level") is not None:
             i = r["level"]
@@ -181,6 +190,18 @@ def main():
                 r = run_case("strip", nx, dt, old, base)
                 rows.append(r)
                 table([r])
+    base = {(r["case"], r["n"]): r for r in rows if r["path"] == "base"}
+    if base:
+        print("\nprevious code / now, same run (whole-process wall, CPU per step):")
+        for r in rows:
+            b = base.get((r["case"], r["n"]))
+            if r["path"] == "cached" and b:
+                print(f"  {r['case']:>8} n = {r['n']:>3}: wall {b['wall_s']:.1f} / "
+                      f"{r['wall_s']:.1f} s = {b['wall_s'] / r['wall_s']:.2f}; CPU per step "
+                      f"{1e3 * b['solve_cpu_s'] / b['steps']:.2f} / "
+                      f"{1e3 * r['solve_cpu_s'] / r['steps']:.2f} ms = "
+                      f"{(b['solve_cpu_s'] / b['steps']) / (r['solve_cpu_s'] / r['steps']):.2f}"
+                      f"; errors {b['error']:.2e} / {r['error']:.2e}")
     print("\nAll rows:")
     table([r for r in rows if r["case"] == "terzaghi"], recorded=True)
     table([r for r in rows if r["case"] == "strip"])

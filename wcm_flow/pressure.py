@@ -29,6 +29,9 @@ from wcm_core.errors import RunError
 
 from . import solver as _solver
 
+#: default of :meth:`PressureSolve.begin_step`'s ``stab``: compute it
+_COMPUTE = object()
+
 
 def fixed_stress(registry, dt):
     """``(S/Δt, p^(k−1))`` of the fixed-stress term, or None when not published."""
@@ -92,13 +95,16 @@ class PressureSolve:
         self._last = None        # (system key, pressure) of the last solve (rigid preform)
         self._history = []       # (t, p) at the last step ends
 
-    def begin_step(self, registry, geo, dt, p, t_end, stab_step=None):
+    def begin_step(self, registry, geo, dt, p, t_end, stab_step=None, stab=_COMPUTE):
         """Read the coupling terms of the step ending at ``t_end`` (start pressure p);
         ``stab_step = (Δt/α, p*)`` discretises the stabilisation's dp/dt as
-        (α/Δt)(p − p*) (BDF2, :mod:`wcm_flow.time_scheme`; default backward Euler)."""
+        (α/Δt)(p − p*) (BDF2, :mod:`wcm_flow.time_scheme`; default backward Euler);
+        ``stab``: the :func:`stabilisation` of exactly these arguments when the caller
+        has it already (None: no stabilisation)."""
         self.fixed_stress = fixed_stress(registry, dt)
         h, p_ref = (dt, p) if stab_step is None else stab_step
-        self.stab = stabilisation(registry, self.pattern, geo, h, p_ref)
+        self.stab = (stabilisation(registry, self.pattern, geo, h, p_ref) if stab is _COMPUTE
+                     else stab)
         self._t_end = t_end
 
     def end_step(self, t_end, p):

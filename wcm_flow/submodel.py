@@ -118,6 +118,7 @@ class FlowSubmodel(Submodel):
         self._cache = None
         self._jacobian = None   # GeometryJacobian, built on first use (monolithic)
         self._system = None     # (geometry it was assembled on, assembly) of saturated_system
+        self._stab_cache = None  # (assembly, τ, Δt/α, p*, stabilisation) of the last one
         self.pressure_solve = PressureSolve(self.pattern, self.solver,
                                             self.boundary.pressure_nodes, self.rigid)
         self.stats = {"substeps": 0, "solves": 0, "cg_iterations": 0, "cg_iterations_max": 0,
@@ -272,13 +273,37 @@ class FlowSubmodel(Submodel):
         b = b - self.resin.deficit(self.resin.pore, self.boundary.vent
                                    | self.boundary.pressure_nodes) / dt
         h, _, p_ref = self._time_terms(dt)
-        stab = stabilisation(self.registry, self.pattern, geo, h, p_ref)
+        stab = self._stabilisation(geo, h, p_ref)
         if stab is not None:
             data = data + stab[0]
             b = b + stab[1] @ stab[2]
         fixed = ~filled | self.boundary.vent | self.boundary.pressure_nodes
         return self.pattern.matrix(data), b, fixed, self.boundary.pressure(t1), \
             self._source(asm, dt)
+
+    def _stabilisation(self, geo, h, p_ref):
+        """:func:`~wcm_flow.pressure.stabilisation` on ``geo``, kept while the assembly,
+        τ, the step and p* are those of the last call (a converged Newton iterate's
+        system and the step that follows share it)."""
+        r = self.registry
+        tau = r.get("pressure_stabilisation") if r.has("pressure_stabilisation") else None
+        c = self._stab_cache
+        if (c is not None and c[0] is geo and c[2] == h and np.array_equal(c[3], p_ref)
+                and (c[1] is None if tau is None else
+                     c[1] is not None and np.array_equal(c[1], tau))):
+            return c[4]
+        stab = stabilisation(r, self.pattern, geo, h, p_ref)
+        self._stab_cache = (geo, None if tau is None else np.array(tau, copy=True), h,
+                            np.array(p_ref, copy=True), stab)
+        return stab
+
+    def _current_assembly(self):
+        """The assembly of the last :meth:`saturated_system` if the geometry has not moved
+        since (the converged Newton iterate), else a new one."""
+        if self._system is not None and all(
+                np.array_equal(a, b) for a, b in zip(self._system[0], self._geometry())):
+            return self._system[1]
+        return self._assemble()
 
     def geometry_jacobian(self, t, dt, p):
         """∂(A p − b)/∂x of :meth:`saturated_system` at the registry's geometry.
@@ -302,10 +327,7 @@ class FlowSubmodel(Submodel):
             mm³/(s·mm) per node and position component, node-major columns.
         """
         x, phi, frames = self._geometry()
-        # the assembly of saturated_system when the geometry has not moved since
-        same = self._system is not None and all(
-            np.array_equal(a, b) for a, b in zip(self._system[0], (x, phi, frames)))
-        geo = self._system[1] if same else self._assemble()
+        geo = self._current_assembly()     # that of saturated_system at this iterate
         phi = np.asarray(phi, dtype=float)
         mu = self.params["viscosity"]
         # ∂(K/μ)/∂φ by central differences of the law (its principal values are smooth)
@@ -327,7 +349,7 @@ class FlowSubmodel(Submodel):
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):
         self._reset_timings()
-        geo = self._assemble()
+        geo = self._current_assembly()
         tu = time.perf_counter()
         asm = geo["asm"]
         A = self.pattern.matrix(asm.data)
@@ -335,7 +357,8 @@ class FlowSubmodel(Submodel):
             geo["couplings"] = positive_couplings(self.pattern, asm.data)
         ps = self.pressure_solve
         h_time, _, p_ref = self._time_terms(dt)
-        ps.begin_step(self.registry, geo, dt, self.p, self.t + dt, stab_step=(h_time, p_ref))
+        ps.begin_step(self.registry, geo, dt, self.p, self.t + dt, stab_step=(h_time, p_ref),
+                      stab=self._stabilisation(geo, h_time, p_ref))
         start = (self.resin.pore.copy(), self.p.copy())   # y^n of the next BDF2 step
         resin, bnd = self.resin, self.boundary
         pin, vent = bnd.pressure_nodes, bnd.vent
