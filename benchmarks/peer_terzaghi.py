@@ -43,6 +43,8 @@ ROOT = os.path.dirname(HERE)
 
 #: Terzaghi ladder (nz, Δt s)
 TERZAGHI = [(10, 0.1), (20, 0.025), (40, 0.00625), (80, 0.0015625)]
+#: Terzaghi ladder of ``--bdf2`` (nz, Δt s): second order in time, Δt halves
+TERZAGHI_BDF2 = [(10, 0.2), (20, 0.1), (40, 0.05), (80, 0.025)]
 #: squeeze-strip ladder (nx, Δt s)
 STRIP = [(12, 0.2), (25, 0.1), (50, 0.05), (100, 0.025)]
 
@@ -57,13 +59,14 @@ RECORDED = {
 }
 
 
-def one_terzaghi(nz, dt, old):
+def one_terzaghi(nz, dt, old, scheme="backward-euler"):
     from wcm_coupling.cases import run_terzaghi, terzaghi_scene
     from wcm_coupling.monolithic import MonolithicCoupling
 
     MonolithicCoupling.cached_pattern = not old
     s = terzaghi_scene(scheme="monolithic", nz=nz, dt=dt, end=5.0)
     s["forming"] = {"integrator": "implicit"}
+    s["coupling"]["time_scheme"] = scheme
     t0, c0 = time.perf_counter(), time.process_time()
     out, res = run_terzaghi(s)
     solve = time.perf_counter() - t0
@@ -103,12 +106,14 @@ def one_strip(nx, dt, old):
             "steps": int(c["steps"]), "newton_mean": float(c["mean_iterations"])}
 
 
-def run_case(case, n, dt, old, base=None):
+def run_case(case, n, dt, old, base=None, tag=None):
     """One resolution in a fresh Python process; adds the whole-process wall time.
     ``base``: the source tree of an earlier version to import instead of this one."""
     cmd = [sys.executable, os.path.abspath(__file__), "--one", case, str(n), str(dt)]
     if old:
         cmd.append("--old")
+    if tag == "bdf2":
+        cmd.append("--bdf2")
     env = dict(os.environ)
     env["PYTHONPATH"] = (base or ROOT) + os.pathsep + env.get("PYTHONPATH", "")
     ru = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -122,7 +127,7 @@ def run_case(case, n, dt, old, base=None):
     row = json.loads(out.stdout.strip().splitlines()[-1])
     row.update({"case": case, "n": n, "dt": dt, "wall_s": wall, "cpu_s": cpu,
                 "load": os.getloadavg()[0],
-                "path": "base" if base else "sliced" if old else "cached"})
+                "path": tag or ("base" if base else "sliced" if old else "cached")})
     return row
 
 
@@ -156,6 +161,8 @@ def main():
     ap.add_argument("--quick", action="store_true", help="the two coarsest Terzaghi levels")
     ap.add_argument("--old", action="store_true", help="also the sliced-assembly path")
     ap.add_argument("--no-strip", action="store_true", help="only the Terzaghi column")
+    ap.add_argument("--bdf2", action="store_true", help="also the BDF2 ladder of the column "
+                    "(fewer steps at equal error)")
     ap.add_argument("--base", default=None, help="source tree of the previous code (e.g. "
                     "`git archive 4169960 wcm_core wcm_flow wcm_forming wcm_coupling "
                     "tests/refs | tar -x -C DIR`): run it too, in the same run")
@@ -164,8 +171,11 @@ def main():
     a = ap.parse_args()
     if a.one:
         case, n, dt = a.one[0], int(a.one[1]), float(a.one[2])
-        fn = one_terzaghi if case == "terzaghi" else one_strip
-        print(json.dumps(fn(n, dt, a.old)))
+        if case == "terzaghi":
+            row = one_terzaghi(n, dt, a.old, "bdf2" if a.bdf2 else "backward-euler")
+        else:
+            row = one_strip(n, dt, a.old)
+        print(json.dumps(row))
         return
     ladder = TERZAGHI[:2] if a.quick else TERZAGHI
     paths = [(False, None)] + ([(True, None)] if a.old else []) + (
@@ -179,6 +189,12 @@ def main():
     for old, base in paths:
         for i, (nz, dt) in enumerate(ladder):
             r = run_case("terzaghi", nz, dt, old, base)
+            r["level"] = i
+            rows.append(r)
+            table([r], recorded=True)
+    if a.bdf2:
+        for i, (nz, dt) in enumerate(TERZAGHI_BDF2[:len(ladder)]):
+            r = run_case("terzaghi", nz, dt, False, tag="bdf2")
             r["level"] = i
             rows.append(r)
             table([r], recorded=True)
