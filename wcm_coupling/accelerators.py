@@ -13,7 +13,8 @@ forming).
   (Degroote, Bathe & Vierendeels 2009, "Performance of a new partitioned
   procedure versus a monolithic procedure in fluid-structure interaction"; as in
   preCICE): with V = [Δr_i], W = [Δx̃_i], α = argmin |V α + r_k|, x_{k+1} = x̃_k + W α;
-  columns of earlier coupling steps may be reused; nearly dependent columns are filtered by QR.
+  columns of earlier coupling steps may be reused; nearly dependent columns are filtered
+  on a QR factorisation of V that is updated, not recomputed, from one update to the next.
 
 The history is part of :meth:`snapshot` so that a restart continues identically.
 """

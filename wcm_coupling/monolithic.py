@@ -30,8 +30,10 @@ where the pressure is large compared to the skeleton's stiffness). The coupling 
 G_v is integrated on the current geometry with scikit-fem forms
 (``newton.assembly = "scikit-fem"``) or with the same Gauss points in numpy (default,
 shared with D; equal to round-off). The system is solved directly (SuperLU with static
-pivots) or, above ``direct_max_dofs``, by GMRES with a block-triangular preconditioner:
-AMG on K and AMG on the approximate Schur complement A + D diag(K)⁻¹ G / Δt.
+pivots, the matrix gathered into a pattern kept across iterations:
+:mod:`wcm_coupling.coupled_direct`) or, above ``direct_max_dofs``, by GMRES with a
+block-triangular preconditioner: AMG on K and AMG on the approximate Schur complement
+A + D diag(K)⁻¹ G / Δt.
 
 After convergence the flow submodel takes the step on the converged geometry (its own
 bookkeeping of resin, vents and fill), which reproduces p; the difference is checked.
