@@ -5,6 +5,10 @@
 True
 """
 
+# isort: off
+# first: sets the thread variables that numpy, numba and libgomp read once, when they load
+from . import threads  # noqa: F401
+# isort: on
 from . import motion  # noqa: F401  (registers the [motion] submodel)
 from .driver import CouplingScheme, RunResult, Simulation, declare_core_fields, run
 from .errors import MeshError, PluginError, RegistryError, RunError, SceneError, WcmError

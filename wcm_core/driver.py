@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import threads
 from .errors import RunError, SceneError, WcmError
 from .mesh import Mesh
 from .meshbuild import check_regions, mesh_from_scene
@@ -167,6 +168,8 @@ class Simulation:
         self.scene = load_scene(scene, external_mesh=mesh is not None)
         self.mesh = mesh_from_scene(self.scene) if mesh is None else _checked_mesh(mesh)
         check_regions(self.scene, self.mesh)
+        th = self.scene["threads"]
+        threads.configure(th["count"] or None, th["blas"] or None)
         classes = active_submodels(self.scene)
         self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
         problems = [p for m in self.submodels for p in m.check_scene(self.mesh)]
@@ -338,6 +341,7 @@ class Simulation:
             "warnings": list(getattr(self.scheme, "regime_warnings", None) or []),
             "units": self.history_units(),
             "versions": _versions(),
+            "threads": threads.report(),
             "inputs": self.scene.raw,
         }
 

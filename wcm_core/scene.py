@@ -173,6 +173,15 @@ CORE_SECTIONS = {
                         "0.2, 0.5 (terzaghi) or the end time.", "s", item=Float(gt=0)),
     }, "Work–precision study (`wcm study`); absent: a fine reference at the end time.",
         optional=True),
+    "threads": Section({
+        "count": Int(0, "Threads of the compiled element kernels; 0: the environment "
+                     "variable WCM_THREADS, else numba's pool (NUMBA_NUM_THREADS, default all "
+                     "cores). Kernels on small meshes run on one thread whatever the count "
+                     "(wcm_core.threads.THRESHOLDS).", ge=0),
+        "blas": Int(0, "BLAS threads (numpy/scipy dense linear algebra); 0: the environment's "
+                    "OPENBLAS_NUM_THREADS, else 1 (the dense matrices here are small, and "
+                    "BLAS threads on a busy machine cost up to 70x).", ge=0),
+    }, "Threads (docs/performance.md, \"Threads\")."),
     "output": Section({
         "vtu": Bool(True, "Write ParaView files (vtk/step_NNNNN.vtu and result.pvd)."),
         "vtu_interval": Float(0.0, "Time between VTU files; 0: every coupling step.", "s",

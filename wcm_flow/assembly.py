@@ -9,8 +9,10 @@ trilinear hexahedra, 2×2×2 Gauss points::
 
 The sparsity pattern of A never changes, so :class:`DarcyPattern` maps the element
 matrices straight into the CSR data array (a race-free parallel gather, no COO sort per
-step). :func:`assemble_skfem` builds the same matrix with scikit-fem's ElementHex1: it is
-the reference the compiled kernel is tested against and the benchmark's baseline.
+step). The kernels are parfors run inside :func:`wcm_core.threads.region`: one thread
+below ``THRESHOLDS["flow.assembly"]`` elements. :func:`assemble_skfem` builds the same
+matrix with scikit-fem's ElementHex1: it is the reference the compiled kernel is tested
+against and the benchmark's baseline.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
-from wcm_core import hexgeom
+from wcm_core import hexgeom, threads
 from wcm_core.errors import RunError
 
 _DN = np.ascontiguousarray(hexgeom.shape_gradients(hexgeom.GAUSS2))   # (8 qp, 8 nodes, 3)
@@ -235,17 +237,19 @@ class DarcyPattern:
         grav = np.empty((m, 8))
         detmin = np.empty(m)
         rg = np.zeros(3) if rho_g is None else np.asarray(rho_g, dtype=float)
-        _element_kernel(np.ascontiguousarray(x, dtype=float), self.cells,
-                        np.ascontiguousarray(kmu, dtype=float),
-                        np.ascontiguousarray(phi, dtype=float), rg, _DN, _N, ke, vol, pore,
-                        grav, detmin)
+        with threads.region("flow.assembly", m):
+            _element_kernel(np.ascontiguousarray(x, dtype=float), self.cells,
+                            np.ascontiguousarray(kmu, dtype=float),
+                            np.ascontiguousarray(phi, dtype=float), rg, _DN, _N, ke, vol,
+                            pore, grav, detmin)
         if not np.all(detmin > 0.0):
             e = int(np.argmin(detmin))
             raise RunError(f"flow: element {e} is inverted or degenerate on the current "
                            f"geometry (Jacobian {detmin[e]:.3g} at a Gauss point)",
                            {"element": e})
         data = np.empty(self.nnz)
-        _gather(ke.ravel(), self.order, self.starts, data)
+        with threads.region("flow.assembly", m):
+            _gather(ke.ravel(), self.order, self.starts, data)
         flat = self.cells.ravel()
         return Assembled(
             data=data,
@@ -260,9 +264,10 @@ class DarcyPattern:
         grad = np.empty((self.m, 3))
         flux = np.empty((self.m, 3))
         rg = np.zeros(3) if rho_g is None else np.asarray(rho_g, dtype=float)
-        _centre_gradients(np.ascontiguousarray(x, dtype=float), self.cells,
-                          np.ascontiguousarray(p, dtype=float), _DN0,
-                          np.ascontiguousarray(kmu, dtype=float), rg, grad, flux)
+        with threads.region("flow.assembly", self.m):
+            _centre_gradients(np.ascontiguousarray(x, dtype=float), self.cells,
+                              np.ascontiguousarray(p, dtype=float), _DN0,
+                              np.ascontiguousarray(kmu, dtype=float), rg, grad, flux)
         return grad, flux
 
 

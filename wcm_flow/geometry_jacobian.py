@@ -31,7 +31,7 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
-from wcm_core import hexgeom
+from wcm_core import hexgeom, threads
 
 from .assembly import element_coordinates, gauss_point_gradients
 
@@ -161,10 +161,11 @@ class GeometryJacobian:
         dp = np.zeros(self.n) if dp is None else np.ascontiguousarray(dp, float)
         rg = np.zeros(3) if rho_g is None else np.asarray(rho_g, dtype=float)
         wet = np.ones(m, dtype=np.bool_) if wet is None else np.asarray(wet, dtype=np.bool_)
-        _element_derivatives(np.ascontiguousarray(x, float), self.cells,
-                             np.ascontiguousarray(p, float), dp,
-                             np.ascontiguousarray(kmu, float),
-                             np.ascontiguousarray(dkmu_dv, float), tau, rg, wet, _DN, out)
+        with threads.region("flow.geometry_jacobian", m):
+            _element_derivatives(np.ascontiguousarray(x, float), self.cells,
+                                 np.ascontiguousarray(p, float), dp,
+                                 np.ascontiguousarray(kmu, float),
+                                 np.ascontiguousarray(dkmu_dv, float), tau, rg, wet, _DN, out)
         data = np.bincount(self._slot, out.ravel(), minlength=len(self._indices))
         return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, 3 * self.n))
 

@@ -68,11 +68,6 @@ N_STATE = 18
 #: of 1/(N−1)) every few coupling steps pumped the same cube too.
 DT_GROWTH = 0.02
 
-#: below this many elements the element kernel runs on one thread (set by the caller):
-#: a parallel launch costs more than a small mesh's whole step
-PARALLEL_MIN_ELEMENTS = 4000
-
-
 @njit(parallel=True, cache=True, error_model="numpy")
 def _elements_parallel(x, cells, bbar, vol, gamma, gdir, frames, mat, phi0, mem_kind,
                        mem_row, comp_kind, comp_row, tab_ptr, tab_x, tab_y, tab_m, hg_coef, rho,
@@ -108,8 +103,8 @@ def element_forces(x, el, omega2, fint):
     # always the parfor-compiled kernel: even on one thread it runs about 2x faster than
     # the same loop compiled serially (measured 190 vs 400 ns per element; the parfor's
     # outlined loop body gets its array arguments marked noalias). The caller sets the
-    # thread count (numba.set_num_threads is not cacheable inside compiled code):
-    # see wcm_forming.submodel.FormingSubmodel._threads.
+    # thread count (numba.set_num_threads is not cacheable inside compiled code): the
+    # submodel's region of wcm_core.threads, serial below THRESHOLDS["forming.explicit"].
     return _elements_parallel(
         x, el.cells, el.grad, el.volume, el.hourglass_vectors, el.grad_norms, el.frames,
         el.material, el.phi0, el.membrane_kind, el.membrane_params, el.compaction_kind,

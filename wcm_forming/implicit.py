@@ -213,7 +213,7 @@ class QuasiStatic:
     def tangent(self, x):
         """Global tangent ∂r/∂x (3n × 3n CSR) at x (after :meth:`evaluate` at x)."""
         m, el = self.m, self.m.el
-        with m._threads():
+        with m._threads("forming.stiffness"):
             element_stiffness(x, el.cells, el.grad, el.volume, el.hourglass_vectors, el.frames,
                               el.material, el.phi0, el.membrane_kind, el.membrane_params,
                               el.compaction_kind, el.compaction_params, el.table_ptr,

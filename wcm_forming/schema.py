@@ -159,9 +159,9 @@ SCHEMA = Section({
     "energy_tolerance": Float(0.5, "Stop when the energy balance error exceeds this fraction "
                               "of the largest energy (the signature of instability).", "1",
                               gt=0),
-    "parallel": Bool(True, "Run the element kernel on numba's threads for meshes of 4000 "
-                     "elements or more (NUMBA_NUM_THREADS sets their number); false on a "
-                     "busy machine, where a parallel launch can cost milliseconds."),
+    "parallel": Bool(True, "Run the element kernels on the threads of [threads] count for "
+                     "meshes at or above their size threshold (8000 elements explicit, 250 "
+                     "for the implicit tangent); false: always one thread."),
     "max_steps_per_coupling_step": Int(20_000_000, "Explicit steps allowed per coupling "
                                        "step.", ge=1),
 }, "Forming: solid mechanics of the fabric stack (explicit or quasi-static implicit).",

@@ -12,12 +12,9 @@ uses (:mod:`~wcm_forming.coupled_step`) and the reports (:mod:`~wcm_forming.repo
 
 from __future__ import annotations
 
-import contextlib
-
-import numba
 import numpy as np
 
-from wcm_core import Submodel, register_submodel
+from wcm_core import Submodel, register_submodel, threads
 from wcm_core.errors import RunError, SceneError
 from wcm_core.schema import SectionList, SectionMap, validate
 
@@ -166,20 +163,11 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
             raise RunError(f"forming: element {e} is inverted (J = {self.jac[e]:.3g}) at t = "
                            f"{self.t:g} s", {"element": e, "t": self.t})
 
-    @contextlib.contextmanager
-    def _threads(self):
-        """numba threads for the element kernel: all of them for large meshes with
-        ``parallel = true``, one otherwise (a launch costs more than a small step)."""
-        threads = numba.get_num_threads()
-        one = (not self.params["parallel"]
-               or self.mesh.n_elements < ex.PARALLEL_MIN_ELEMENTS)
-        if one:
-            numba.set_num_threads(1)
-        try:
-            yield
-        finally:
-            if one:
-                numba.set_num_threads(threads)
+    def _threads(self, kernel="forming.explicit"):
+        """numba threads for an element kernel (``kernel`` a key of
+        :data:`wcm_core.threads.THRESHOLDS`): the configured count for meshes at or above
+        the kernel's threshold with ``parallel = true``, one otherwise."""
+        return threads.region(kernel, self.mesh.n_elements, self.params["parallel"])
 
     def _forces(self, t):
         with self._threads():

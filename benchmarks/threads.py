@@ -1,0 +1,284 @@
+"""Threads that never hurt: 1 against 2 threads, small and large, quiet or busy (issue 14).
+
+Prints wall times on one and on two threads, their ratio and the machine load for
+
+1. ``launch``: an empty ``prange`` region (the price of a parallel launch);
+2. ``kernels``: the explicit forming element kernel and the Darcy assembly (element
+   matrices + CSR gather) at a small and a large size, each forced onto 1 and 2
+   threads, and the thread count the dispatch of :mod:`wcm_core.threads` chooses;
+3. ``column``: the strong-coupling Terzaghi column (nz = 80, Δt = 0.0125 s; shortened to
+   ``--column-end``) in fresh processes: the defaults of :mod:`wcm_core.threads` on 1
+   and on 2 threads, and the previous defaults (libgomp's spinning wait, two OpenBLAS
+   threads, every kernel parallel) on 2 threads.
+
+``--busy N`` starts N busy-loop processes for the run (killed at the end), the
+artificial load of a shared machine.
+
+    python benchmarks/threads.py [--parts launch kernels column] [--busy 3]
+                                 [--forming-sizes 80 2000 8000 20000]
+                                 [--flow-sizes 80 1000 4000 50000] [--column-end 0.1]
+
+Measured numbers: docs/performance.md, "Threads".
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+
+def load():
+    return os.getloadavg()[0]
+
+
+def busy(n):
+    """Start n busy-loop processes (the caller kills them)."""
+    return [subprocess.Popen([sys.executable, "-c", "while 1: pass"]) for _ in range(n)]
+
+
+def timed(fn, reps):
+    """Wall time of ``reps`` calls, per call (s)."""
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        fn()
+    return (time.perf_counter() - t0) / reps
+
+
+def on_threads(n, fn):
+    import numba
+
+    def run():
+        before = numba.get_num_threads()
+        numba.set_num_threads(n)
+        try:
+            fn()
+        finally:
+            numba.set_num_threads(before)
+    return run
+
+
+def row(case, size, fn, repeat, reps, decision):
+    """1 and 2 threads interleaved ``repeat`` times (the load changes alike for both);
+    the medians."""
+    import statistics
+
+    l0 = load()
+    one, two = on_threads(1, fn), on_threads(2, fn)
+    t1, t2 = [], []
+    for _ in range(repeat):
+        t1.append(timed(one, reps))
+        t2.append(timed(two, reps))
+    t1, t2 = statistics.median(t1), statistics.median(t2)
+    print(f"{case:<22} {size:>8} {t1 * 1e3:>10.3f} {t2 * 1e3:>10.3f} {t2 / t1:>7.2f} "
+          f"{decision:>8} {l0:>6.2f}", flush=True)
+
+
+def header():
+    print(f"{'case':<22} {'elements':>8} {'1 thr ms':>10} {'2 thr ms':>10} {'2/1':>7} "
+          f"{'dispatch':>8} {'load':>6}")
+
+
+def part_launch(args):
+    import numba
+    import numpy as np
+
+    @numba.njit(parallel=True)
+    def empty(a):
+        for i in numba.prange(a.size):
+            a[i] += 1.0
+
+    a = np.zeros(64)
+    empty(a)
+    print("\nlaunch: an empty prange region (64 items) per call")
+    header()
+    row("empty prange", 64, lambda: empty(a), args.repeat, 200, "-")
+
+
+def forming_case(n_elements):
+    """A compacted 8-ply stack of about ``n_elements`` hexahedra: (forming submodel)."""
+    import math
+
+    import numpy as np
+
+    from wcm_core import Simulation
+
+    n = max(1, round(math.sqrt(n_elements / 8)))
+    sim = Simulation({
+        "time": {"end": 1.0, "step": 1.0},
+        "mesh": {"size": [float(n), float(n)], "elements": [n, n],
+                 "plies": {"count": 8, "thickness": 0.3,
+                           "angle": [0.0, 90.0, 45.0, -45.0, -45.0, 45.0, 90.0, 0.0]}},
+        "preform": {"fiber_volume_content": 0.42},
+        "materials": {"ncf": {"membrane": "udncf",
+                              "compaction": {"law": "kit-exponential", "phi_ref": 0.12}}},
+        "boundary": [{"region": "bottom", "pin": ["x", "y", "z"]}],
+        "output": {"vtu": False, "plots": False},
+    })
+    f = next(m for m in sim.submodels if m.section == "forming")
+    rng = np.random.default_rng(0)
+    f.x[...] = f.X * np.array([1.0, 1.0, 0.9]) + 1e-3 * rng.standard_normal(f.X.shape)
+    return f
+
+
+def flow_case(n_elements):
+    """A Darcy pattern on a stack mesh of about ``n_elements`` hexahedra and its inputs."""
+    import math
+
+    import numpy as np
+
+    from wcm_core.mesh import stack_mesh
+    from wcm_flow.assembly import DarcyPattern
+
+    n = max(1, round(math.sqrt(n_elements / 4)))
+    mesh = stack_mesh((float(n), float(n)), (n, n), [0.5] * 4)
+    pat = DarcyPattern(mesh.cells, mesh.n_nodes)
+    kmu = np.broadcast_to(np.diag([1.0, 2.0, 0.5]), (mesh.n_elements, 3, 3)).copy()
+    phi = np.full(mesh.n_elements, 0.5)
+    return pat, mesh.points.copy(), kmu, phi
+
+
+def part_kernels(args):
+    from wcm_core import threads
+    from wcm_forming import explicit as ex
+
+    print("\nkernels (dispatch: the threads wcm_core.threads.region gives the kernel)")
+    header()
+    for n in args.forming_sizes:
+        f = forming_case(n)
+        m = f.mesh.n_elements
+
+        def run(f=f):
+            ex.element_forces(f.x, f.el, f.omega2, f.fint)
+        run()
+        reps = max(1, int(2e5 / m))
+        row("forming explicit", m, run, args.repeat, reps,
+            threads.threads_for("forming.explicit", m))
+    for n in args.flow_sizes:
+        pat, x, kmu, phi = flow_case(n)
+        m = pat.m
+        from wcm_flow import assembly
+
+        def run(pat=pat, x=x, kmu=kmu, phi=phi, m=m):
+            # the two kernels of DarcyPattern.assemble, without its region
+            import numpy as np
+            ke = np.empty((m, 64))
+            vol, pore, grav = np.empty((m, 8)), np.empty((m, 8)), np.empty((m, 8))
+            detmin = np.empty(m)
+            assembly._element_kernel(x, pat.cells, kmu, phi, np.zeros(3), assembly._DN,
+                                     assembly._N, ke, vol, pore, grav, detmin)
+            data = np.empty(pat.nnz)
+            assembly._gather(ke.ravel(), pat.order, pat.starts, data)
+        run()
+        reps = max(1, int(5e4 / m))
+        row("flow assembly", m, run, args.repeat, reps,
+            threads.threads_for("flow.assembly", m))
+
+
+#: environments of the column runs: (name, environment, every kernel parallel)
+COLUMN_CONFIGS = [
+    ("new, 1 thread", {"WCM_THREADS": "1"}, False),
+    ("new, 2 threads", {"WCM_THREADS": "2"}, False),
+    # libgomp's default wait (spin 300 000 times, then sleep), OpenBLAS on 2 threads
+    ("old, 2 threads", {"WCM_THREADS": "2", "GOMP_SPINCOUNT": "300000",
+                        "OPENBLAS_NUM_THREADS": "2"}, True),
+]
+
+
+def column_child(end, all_parallel):
+    """One strong Terzaghi column run in this process; prints a JSON line."""
+    t0 = time.perf_counter()
+    from wcm_core import Simulation, threads
+    from wcm_coupling.cases import terzaghi_scene
+
+    if all_parallel:
+        for k in threads.THRESHOLDS:
+            threads.THRESHOLDS[k] = 0
+    sim = Simulation(terzaghi_scene("iqn-ils", nz=80, dt=0.0125, end=end))
+    t1 = time.perf_counter()
+    l0 = load()
+    c0 = time.process_time()
+    while not sim.done:
+        sim.step()
+    res = sim.finish()
+    import numba
+    print(json.dumps({"run_s": time.perf_counter() - t1, "cpu_s": time.process_time() - c0,
+                      "setup_s": t1 - t0, "load": l0, "layer": numba.threading_layer(),
+                      "threads": threads.count(), "decisions": threads.decisions,
+                      "iterations": res.summary["coupling"]["mean_iterations"]}))
+
+
+def part_column(args):
+    print(f"\ncolumn: strong Terzaghi, nz = 80, dt = 0.0125 s, end {args.column_end} s "
+          "(fresh process each; run time without set-up)")
+    print(f"{'config':<16} {'run s':>8} {'cpu s':>8} {'vs new 1':>8} {'layer':>6} "
+          f"{'load':>6}  dispatch")
+    base = None
+    configs = [("warm-up", {}, False)] + COLUMN_CONFIGS   # compiles or loads the kernels
+    for name, env, allpar in configs:
+        e = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        for v in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "OPENBLAS_NUM_THREADS",
+                  "MKL_NUM_THREADS", "BLIS_NUM_THREADS", "WCM_THREADS"):
+            e.pop(v, None)
+        e.update(env)
+        cmd = [sys.executable, os.path.abspath(__file__), "--column-child",
+               str(args.column_end)] + (["--all-parallel"] if allpar else [])
+        out = subprocess.run(cmd, env=e, capture_output=True, text=True)
+        line = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+        if out.returncode or not line:
+            print(f"{name:<16} failed: {out.stderr.strip().splitlines()[-1:]}")
+            continue
+        r = json.loads(line[-1])
+        if name == "warm-up":
+            continue
+        base = base or r["run_s"]
+        dec = ", ".join(f"{k} {v}" for k, v in sorted(r["decisions"].items()))
+        print(f"{name:<16} {r['run_s']:>8.2f} {r['cpu_s']:>8.2f} {r['run_s'] / base:>8.2f} "
+              f"{r['layer']:>6} {r['load']:>6.2f}  {dec}", flush=True)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--parts", nargs="+", default=["launch", "kernels", "column"],
+                    choices=["launch", "kernels", "column"])
+    ap.add_argument("--busy", type=int, default=0, help="busy-loop processes to start")
+    ap.add_argument("--forming-sizes", type=int, nargs="+", default=[80, 2000, 8000, 20000],
+                    help="elements of the explicit forming cases")
+    ap.add_argument("--flow-sizes", type=int, nargs="+", default=[80, 1000, 4000, 50000],
+                    help="elements of the Darcy assembly cases")
+    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--column-end", type=float, default=0.1, help="end time of the column (s)")
+    ap.add_argument("--column-child", type=float, default=None, help=argparse.SUPPRESS)
+    ap.add_argument("--all-parallel", action="store_true", help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if args.column_child is not None:
+        return column_child(args.column_child, args.all_parallel)
+    import numba
+
+    import wcm_core  # noqa: F401  (its thread settings, before the kernels load)
+
+    procs = busy(args.busy)
+    try:
+        time.sleep(1.0 if procs else 0.0)
+        print(f"numba {numba.__version__}, pool {numba.config.NUMBA_NUM_THREADS} threads, "
+              f"{os.cpu_count()} cores, busy loops {args.busy}, load {load():.2f}, "
+              f"OMP_WAIT_POLICY={os.environ.get('OMP_WAIT_POLICY')}, "
+              f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
+        for part in args.parts:
+            globals()[f"part_{part}"](args)
+        import numba as nb
+        print(f"threading layer: {nb.threading_layer()}")
+    finally:
+        for p in procs:
+            p.kill()
+            p.wait()
+
+
+if __name__ == "__main__":
+    main()
