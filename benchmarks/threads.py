@@ -66,16 +66,13 @@ def on_threads(n, fn):
 
 def row(case, size, fn, repeat, reps, decision):
     """1 and 2 threads interleaved ``repeat`` times (the load changes alike for both);
-    the medians."""
-    import statistics
-
+    the means (what a run pays, spikes included)."""
     l0 = load()
     one, two = on_threads(1, fn), on_threads(2, fn)
-    t1, t2 = [], []
+    t1 = t2 = 0.0
     for _ in range(repeat):
-        t1.append(timed(one, reps))
-        t2.append(timed(two, reps))
-    t1, t2 = statistics.median(t1), statistics.median(t2)
+        t1 += timed(one, reps) / repeat
+        t2 += timed(two, reps) / repeat
     print(f"{case:<22} {size:>8} {t1 * 1e3:>10.3f} {t2 * 1e3:>10.3f} {t2 / t1:>7.2f} "
           f"{decision:>8} {l0:>6.2f}", flush=True)
 
@@ -157,7 +154,7 @@ def part_kernels(args):
         def run(f=f):
             ex.element_forces(f.x, f.el, f.omega2, f.fint)
         run()
-        reps = max(1, int(2e5 / m))
+        reps = max(1, int(1e5 / m))
         row("forming explicit", m, run, args.repeat, reps,
             threads.threads_for("forming.explicit", m))
     for n in args.flow_sizes:
@@ -176,7 +173,7 @@ def part_kernels(args):
             data = np.empty(pat.nnz)
             assembly._gather(ke.ravel(), pat.order, pat.starts, data)
         run()
-        reps = max(1, int(5e4 / m))
+        reps = max(1, int(2e4 / m))
         row("flow assembly", m, run, args.repeat, reps,
             threads.threads_for("flow.assembly", m))
 
@@ -252,7 +249,7 @@ def main():
                     help="elements of the explicit forming cases")
     ap.add_argument("--flow-sizes", type=int, nargs="+", default=[80, 1000, 4000, 50000],
                     help="elements of the Darcy assembly cases")
-    ap.add_argument("--repeat", type=int, default=9)
+    ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--column-end", type=float, default=0.1, help="end time of the column (s)")
     ap.add_argument("--column-child", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--all-parallel", action="store_true", help=argparse.SUPPRESS)
@@ -272,8 +269,8 @@ def main():
               f"OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}")
         for part in args.parts:
             globals()[f"part_{part}"](args)
-        import numba as nb
-        print(f"threading layer: {nb.threading_layer()}")
+        from wcm_core import threads
+        print(f"threading layer: {threads.report()['layer']}")
     finally:
         for p in procs:
             p.kill()
