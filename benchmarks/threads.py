@@ -2,19 +2,21 @@
 
 Prints wall times on one and on two threads, their ratio and the machine load for
 
-1. ``launch``: an empty ``prange`` region (the price of a parallel launch);
+0. ``layers``: the price of a parallel launch for numba's threading layers and
+   libgomp's wait policies (fresh processes);
+1. ``launch``: an empty ``prange`` region with the settings of :mod:`wcm_core.threads`;
 2. ``kernels``: the explicit forming element kernel and the Darcy assembly (element
    matrices + CSR gather) at a small and a large size, each forced onto 1 and 2
    threads, and the thread count the dispatch of :mod:`wcm_core.threads` chooses;
 3. ``column``: the strong-coupling Terzaghi column (nz = 80, Δt = 0.0125 s; shortened to
    ``--column-end``) in fresh processes: the defaults of :mod:`wcm_core.threads` on 1
    and on 2 threads, and the previous defaults (libgomp's spinning wait, two OpenBLAS
-   threads, every kernel parallel) on 2 threads.
+   threads, every kernel parallel) on 2 threads, and each of the two old settings alone.
 
 ``--busy N`` starts N busy-loop processes for the run (killed at the end), the
 artificial load of a shared machine.
 
-    python benchmarks/threads.py [--parts launch kernels column] [--busy 3]
+    python benchmarks/threads.py [--parts layers launch kernels column] [--busy 3]
                                  [--forming-sizes 80 2000 8000 20000]
                                  [--flow-sizes 80 1000 4000 50000] [--column-end 0.1]
 
@@ -96,6 +98,60 @@ def part_launch(args):
     print("\nlaunch: an empty prange region (64 items) per call")
     header()
     row("empty prange", 64, lambda: empty(a), args.repeat, 200, "-")
+
+
+#: (name, environment) of the ``layers`` part
+LAYERS = [("omp, spin (libgomp default)", {"NUMBA_THREADING_LAYER": "omp",
+                                           "GOMP_SPINCOUNT": "300000"}),
+          ("omp, passive (wcm default)", {"NUMBA_THREADING_LAYER": "omp",
+                                          "OMP_WAIT_POLICY": "PASSIVE"}),
+          ("workqueue", {"NUMBA_THREADING_LAYER": "workqueue"})]
+
+
+def launch_child():
+    """Per-launch wall time of an empty region with ~5 µs of Python between launches,
+    on 1 and on 2 threads; prints a JSON line."""
+    import numba
+    import numpy as np
+
+    @numba.njit(parallel=True)
+    def empty(a):
+        for i in numba.prange(a.size):
+            a[i] += 1.0
+
+    a = np.zeros(64)
+    empty(a)
+    out = {"layer": numba.threading_layer()}
+    for n in (1, 2):
+        numba.set_num_threads(n)
+        empty(a)
+        t0 = time.perf_counter()
+        for _ in range(2000):
+            empty(a)
+            s = 0
+            for k in range(200):    # the serial Python a solver runs between kernels
+                s += k
+        out[n] = (time.perf_counter() - t0) / 2000
+    print(json.dumps(out))
+
+
+def part_layers(args):
+    print("\nlayers: one empty prange launch + ~5 us of Python, per launch (fresh processes)")
+    print(f"{'layer, wait':<30} {'1 thr us':>9} {'2 thr us':>9} {'load':>6}")
+    for name, env in LAYERS:
+        e = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
+        for v in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "NUMBA_THREADING_LAYER"):
+            e.pop(v, None)
+        e.update(env)
+        l0 = load()
+        out = subprocess.run([sys.executable, os.path.abspath(__file__), "--launch-child"],
+                             env=e, capture_output=True, text=True)
+        line = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
+        if out.returncode or not line:
+            print(f"{name:<30} failed: {out.stderr.strip().splitlines()[-1:]}")
+            continue
+        r = json.loads(line[-1])
+        print(f"{name:<30} {r['1'] * 1e6:>9.1f} {r['2'] * 1e6:>9.1f} {l0:>6.2f}", flush=True)
 
 
 def forming_case(n_elements):
@@ -185,6 +241,9 @@ COLUMN_CONFIGS = [
     # libgomp's default wait (spin 300 000 times, then sleep), OpenBLAS on 2 threads
     ("old, 2 threads", {"WCM_THREADS": "2", "GOMP_SPINCOUNT": "300000",
                         "OPENBLAS_NUM_THREADS": "2"}, True),
+    # one cause at a time
+    ("spin wait only", {"WCM_THREADS": "2", "GOMP_SPINCOUNT": "300000"}, True),
+    ("2 BLAS thr only", {"WCM_THREADS": "2", "OPENBLAS_NUM_THREADS": "2"}, False),
 ]
 
 
@@ -242,8 +301,8 @@ def part_column(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--parts", nargs="+", default=["launch", "kernels", "column"],
-                    choices=["launch", "kernels", "column"])
+    ap.add_argument("--parts", nargs="+", default=["layers", "launch", "kernels", "column"],
+                    choices=["layers", "launch", "kernels", "column"])
     ap.add_argument("--busy", type=int, default=0, help="busy-loop processes to start")
     ap.add_argument("--forming-sizes", type=int, nargs="+", default=[80, 2000, 8000, 20000],
                     help="elements of the explicit forming cases")
@@ -253,7 +312,10 @@ def main():
     ap.add_argument("--column-end", type=float, default=0.1, help="end time of the column (s)")
     ap.add_argument("--column-child", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--all-parallel", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--launch-child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.launch_child:
+        return launch_child()
     if args.column_child is not None:
         return column_child(args.column_child, args.all_parallel)
     import numba
