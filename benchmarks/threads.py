@@ -66,22 +66,33 @@ def on_threads(n, fn):
     return run
 
 
-def row(case, size, fn, repeat, reps, decision):
-    """1 and 2 threads interleaved ``repeat`` times (the load changes alike for both);
-    the means (what a run pays, spikes included)."""
+def row(case, size, fn, repeat, reps, kernel=None):
+    """1 thread, 2 threads and the dispatch of :func:`wcm_core.threads.region` (``auto``)
+    interleaved ``repeat`` times (the load changes alike for all); the means (what a run
+    pays, spikes included)."""
+    from wcm_core import threads
+
+    def auto():
+        with threads.region(kernel, size):
+            fn()
+
     l0 = load()
-    one, two = on_threads(1, fn), on_threads(2, fn)
-    t1 = t2 = 0.0
+    runs = {"1": on_threads(1, fn), "2": on_threads(2, fn)}
+    if kernel is not None:
+        threads.timings.pop(kernel, None)
+        runs["auto"] = auto
+    t = dict.fromkeys(runs, 0.0)
     for _ in range(repeat):
-        t1 += timed(one, reps) / repeat
-        t2 += timed(two, reps) / repeat
-    print(f"{case:<22} {size:>8} {t1 * 1e3:>10.3f} {t2 * 1e3:>10.3f} {t2 / t1:>7.2f} "
-          f"{decision:>8} {l0:>6.2f}", flush=True)
+        for k, run in runs.items():
+            t[k] += timed(run, reps) / repeat
+    a = f"{t['auto'] * 1e3:>10.3f} {t['auto'] / t['1']:>7.2f}" if "auto" in t else " " * 18
+    print(f"{case:<18} {size:>8} {t['1'] * 1e3:>10.3f} {t['2'] * 1e3:>10.3f} "
+          f"{t['2'] / t['1']:>7.2f} {a} {l0:>6.2f}", flush=True)
 
 
 def header():
-    print(f"{'case':<22} {'elements':>8} {'1 thr ms':>10} {'2 thr ms':>10} {'2/1':>7} "
-          f"{'dispatch':>8} {'load':>6}")
+    print(f"{'case':<18} {'elements':>8} {'1 thr ms':>10} {'2 thr ms':>10} {'2/1':>7} "
+          f"{'auto ms':>10} {'auto/1':>7} {'load':>6}")
 
 
 def part_launch(args):
@@ -97,7 +108,7 @@ def part_launch(args):
     empty(a)
     print("\nlaunch: an empty prange region (64 items) per call")
     header()
-    row("empty prange", 64, lambda: empty(a), args.repeat, 200, "-")
+    row("empty prange", 64, lambda: empty(a), args.repeat, 200)
 
 
 #: (name, environment) of the ``layers`` part
@@ -198,10 +209,9 @@ def flow_case(n_elements):
 
 
 def part_kernels(args):
-    from wcm_core import threads
     from wcm_forming import explicit as ex
 
-    print("\nkernels (dispatch: the threads wcm_core.threads.region gives the kernel)")
+    print("\nkernels (auto: inside wcm_core.threads.region, which picks 1 or 2 threads)")
     header()
     for n in args.forming_sizes:
         f = forming_case(n)
@@ -211,8 +221,7 @@ def part_kernels(args):
             ex.element_forces(f.x, f.el, f.omega2, f.fint)
         run()
         reps = max(1, int(1e5 / m))
-        row("forming explicit", m, run, args.repeat, reps,
-            threads.threads_for("forming.explicit", m))
+        row("forming explicit", m, run, args.repeat, reps, "forming.explicit")
     for n in args.flow_sizes:
         pat, x, kmu, phi = flow_case(n)
         m = pat.m
@@ -230,8 +239,7 @@ def part_kernels(args):
             assembly._gather(ke.ravel(), pat.order, pat.starts, data)
         run()
         reps = max(1, int(2e4 / m))
-        row("flow assembly", m, run, args.repeat, reps,
-            threads.threads_for("flow.assembly", m))
+        row("flow assembly", m, run, args.repeat, reps, "flow.assembly")
 
 
 #: environments of the column runs: (name, environment, every kernel parallel)
@@ -253,9 +261,10 @@ def column_child(end, all_parallel):
     from wcm_core import Simulation, threads
     from wcm_coupling.cases import terzaghi_scene
 
-    if all_parallel:
+    if all_parallel:        # every kernel on all threads, always
         for k in threads.THRESHOLDS:
             threads.THRESHOLDS[k] = 0
+        threads.Timings.choose = lambda self, n: n
     sim = Simulation(terzaghi_scene("iqn-ils", nz=80, dt=0.0125, end=end))
     t1 = time.perf_counter()
     l0 = load()

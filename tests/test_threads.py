@@ -24,8 +24,10 @@ def test_small_scene_kernels_run_serially_with_two_threads():
     while not sim.done:
         sim.step()
     sim.finish()
-    # the strong column runs the explicit element kernel and the Darcy assembly
-    assert threads.decisions == {"forming.explicit": 1, "flow.assembly": 1}
+    # the strong column runs the explicit element kernel, the Darcy assembly and the
+    # centre gradients
+    assert threads.decisions == {"forming.explicit": 1, "flow.assembly": 1,
+                                 "flow.gradients": 1}
     threads.configure()
 
 
@@ -47,9 +49,31 @@ def test_region_restores_the_thread_count():
     import numba
 
     before = numba.get_num_threads()
-    with threads.region("flow.assembly", 1) as n:
-        assert n == 1 and numba.get_num_threads() == 1
+    with threads.region("flow.assembly", 1) as r:
+        assert r.threads == 1 and numba.get_num_threads() == 1
     assert numba.get_num_threads() == before
+
+
+@two_threads
+@pytest.mark.parametrize("cost, expected", [({1: 1.0, 2: 1.2}, 1), ({1: 1.0, 2: 0.6}, 2)])
+def test_region_keeps_the_faster_choice(monkeypatch, cost, expected):
+    # a fake clock: a call on k threads takes cost[k] seconds
+    now = [0.0]
+    monkeypatch.setattr(threads, "_clock", lambda: now[0])
+    monkeypatch.setattr(threads, "timings", {})
+    threads.configure(2)
+    try:
+        n = threads.THRESHOLDS["flow.assembly"]
+        chosen = []
+        for _ in range(50):
+            with threads.region("flow.assembly", n) as r:
+                now[0] += cost[r.threads]
+            chosen.append(r.threads)
+    finally:
+        threads.configure()
+    # both measured first, then the faster, the other once every tenth call
+    assert sorted(chosen[:2]) == [1, 2]
+    assert chosen[2:].count(expected) == 48 - 5      # calls 10, 20, ..., 50 explore
 
 
 def _child(code, **env):

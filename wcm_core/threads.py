@@ -1,6 +1,6 @@
 """Threads of the compiled kernels and of BLAS: the one place that owns them.
 
-On a shared 2-core machine threads must never make a run slower than one thread. Three
+On a shared 2-core machine threads must never make a run slower than one thread. Four
 things made them so (measured, see docs/performance.md, "Threads"):
 
 - numba's OpenMP layer is GNU libgomp, whose idle threads spin (``OMP_WAIT_POLICY``
@@ -20,6 +20,11 @@ things made them so (measured, see docs/performance.md, "Threads"):
   the same parfor-compiled kernel on one thread, which libgomp runs on the calling
   thread without waking another (and which runs faster than the same loop compiled
   serially: the parfor's outlined body marks its arrays noalias).
+- a machine whose other load leaves no core free (other sessions' processes, each
+  group with its fair share of the CPU): a second thread then gets no more CPU and adds
+  its synchronisation (5–11 % slower at load 14). Above the threshold :func:`region`
+  times the kernel on 1 and on n threads and keeps the faster, trying the other one
+  every tenth call.
 
 The thread count a user sets: ``[threads] count`` in the scene, else the environment
 variable ``WCM_THREADS``, else numba's pool (``NUMBA_NUM_THREADS``, default: all cores).
@@ -33,13 +38,15 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+import time
 import warnings
 
 #: serial below this many elements (the per-kernel dispatch of :func:`region`). Each
 #: is where the parallel kernel's gain on a quiet machine is ten times the cost of a
 #: launch on a busy one (benchmarks/threads.py; docs/performance.md, "Threads").
 THRESHOLDS = {
-    "flow.assembly": 4000,          # Darcy element matrices, CSR gather, centre gradients
+    "flow.assembly": 4000,          # Darcy element matrices and CSR gather
+    "flow.gradients": 20000,        # pressure gradient and flux at element centres
     "flow.geometry_jacobian": 1000,  # ∂r/∂x of the monolithic u–p Newton
     "forming.explicit": 8000,       # explicit element kernel (once per explicit step)
     "forming.stiffness": 250,       # implicit element tangents (18 law calls per element)
@@ -177,35 +184,95 @@ def count():
 
 
 def threads_for(kernel, size, parallel=True):
-    """Threads :func:`region` gives ``kernel`` (a key of :data:`THRESHOLDS`) for ``size``
-    elements: one below the kernel's threshold or with ``parallel`` false."""
+    """The most threads :func:`region` may give ``kernel`` (a key of :data:`THRESHOLDS`)
+    for ``size`` elements: one below the kernel's threshold or with ``parallel`` false,
+    else the configured count."""
     if not parallel or size < THRESHOLDS[kernel]:
         return 1
     return count()
 
 
+class Timings:
+    """Wall time per unit of work of one kernel on one thread and on n threads.
+
+    Exponential averages (weight :data:`Timings.WEIGHT` of the newest); every
+    :data:`Timings.EXPLORE`-th call runs the slower choice once more, so that a change of
+    the machine's load is seen.
+    """
+
+    WEIGHT = 0.3
+    EXPLORE = 10
+
+    def __init__(self):
+        self.per_work = {}
+        self.calls = 0
+
+    def choose(self, n):
+        """1 or n threads for the next call."""
+        self.calls += 1
+        for k in (1, n):            # measure both first
+            if k not in self.per_work:
+                return k
+        fast, slow = sorted((1, n), key=lambda k: self.per_work[k])
+        return slow if self.calls % self.EXPLORE == 0 else fast
+
+    def record(self, k, seconds, work):
+        t = seconds / max(work, 1)
+        old = self.per_work.get(k)
+        self.per_work[k] = t if old is None else (1 - self.WEIGHT) * old + self.WEIGHT * t
+
+
+#: per kernel, its :class:`Timings` (kernels at or above their threshold only)
+timings = {}
+_clock = time.perf_counter
+
+
+class Region:
+    """What :func:`region` chose: ``threads``; ``work`` (default: the size) is what the
+    time of the call is divided by; a caller whose call does a varying amount of work
+    (explicit steps per coupling step) sets it before the block ends."""
+
+    def __init__(self, threads, work):
+        self.threads = threads
+        self.work = work
+
+
 @contextlib.contextmanager
 def region(kernel, size, parallel=True):
-    """Run the numba kernels called inside on :func:`threads_for` threads.
+    """Run the numba kernels called inside on one thread or on the configured count.
 
-    The thread count is numba's per-thread setting; the previous one comes back after.
+    One thread when :func:`threads_for` says so (small meshes, ``parallel`` false);
+    otherwise whichever of 1 and n threads has been faster per unit of work on this
+    kernel so far (:class:`Timings`): on a machine whose other load leaves no core free,
+    a second thread only adds its synchronisation. The thread count is numba's setting
+    of the calling thread; the previous one comes back after. The kernels' results do
+    not depend on the choice (each element and each CSR entry is summed in a fixed
+    order) except for the last bits of the explicit kernel's hourglass-energy sum.
 
     Examples
     --------
-    >>> with region("forming.explicit", 64) as n:
-    ...     n
+    >>> with region("forming.explicit", 64) as r:
+    ...     r.threads
     1
     """
     import numba
 
     n = threads_for(kernel, size, parallel)
+    tm = None
+    if n > 1:
+        tm = timings.setdefault(kernel, Timings())
+        n = tm.choose(n)
     decisions[kernel] = n
     before = numba.get_num_threads()
     if n != before:
         numba.set_num_threads(n)
+    r = Region(n, size)
+    t0 = _clock()
     try:
-        yield n
+        yield r
     finally:
+        if tm is not None:
+            tm.record(n, _clock() - t0, r.work)
         if n != before:
             numba.set_num_threads(before)
 
@@ -227,5 +294,6 @@ def report():
 
 prepare_environment()
 
-__all__ = ["BLAS_THREADS", "THRESHOLDS", "configure", "count", "decisions", "limit_blas",
-           "pool_size", "prepare_environment", "region", "report", "threads_for"]
+__all__ = ["BLAS_THREADS", "THRESHOLDS", "Region", "Timings", "configure", "count",
+           "decisions", "limit_blas", "pool_size", "prepare_environment", "region", "report",
+           "threads_for", "timings"]

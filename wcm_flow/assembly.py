@@ -237,19 +237,18 @@ class DarcyPattern:
         grav = np.empty((m, 8))
         detmin = np.empty(m)
         rg = np.zeros(3) if rho_g is None else np.asarray(rho_g, dtype=float)
+        data = np.empty(self.nnz)
         with threads.region("flow.assembly", m):
             _element_kernel(np.ascontiguousarray(x, dtype=float), self.cells,
                             np.ascontiguousarray(kmu, dtype=float),
                             np.ascontiguousarray(phi, dtype=float), rg, _DN, _N, ke, vol,
                             pore, grav, detmin)
+            _gather(ke.ravel(), self.order, self.starts, data)
         if not np.all(detmin > 0.0):
             e = int(np.argmin(detmin))
             raise RunError(f"flow: element {e} is inverted or degenerate on the current "
                            f"geometry (Jacobian {detmin[e]:.3g} at a Gauss point)",
                            {"element": e})
-        data = np.empty(self.nnz)
-        with threads.region("flow.assembly", m):
-            _gather(ke.ravel(), self.order, self.starts, data)
         flat = self.cells.ravel()
         return Assembled(
             data=data,
@@ -264,7 +263,7 @@ class DarcyPattern:
         grad = np.empty((self.m, 3))
         flux = np.empty((self.m, 3))
         rg = np.zeros(3) if rho_g is None else np.asarray(rho_g, dtype=float)
-        with threads.region("flow.assembly", self.m):
+        with threads.region("flow.gradients", self.m):
             _centre_gradients(np.ascontiguousarray(x, dtype=float), self.cells,
                               np.ascontiguousarray(p, dtype=float), _DN0,
                               np.ascontiguousarray(kmu, dtype=float), rg, grad, flux)

@@ -273,12 +273,14 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                          p["energy_tolerance"], 1e-12 * max(dt, 1e-300)])
         out_int = np.zeros(1, dtype=np.int64)
         steps0 = self.st[ex.S_STEPS]
-        with self._threads():
+        with self._threads() as region:
             status, t_new = ex.run_explicit(
                 t, t + dt, p["max_steps_per_coupling_step"], ctrl, self.X, self.x, self.vhalf,
                 self.m_node, self._external(), self.el, self.ct, self.tools_arr, self.hist,
                 self.bc, self.fint, self.fcon, self.omega2, self.omega2_pairs, self.tool_pos,
                 self.tool_vel, self.st, out_int)
+            # the time per element-step decides between one thread and several
+            region.work *= max(1, int(self.st[ex.S_STEPS] - steps0))
         if status != ex.OK:
             raise reports.explicit_failure(self, status, t_new, int(self.st[ex.S_STEPS] - steps0),
                                            int(out_int[0]))
