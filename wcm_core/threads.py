@@ -41,9 +41,9 @@ import sys
 import time
 import warnings
 
-#: serial below this many elements (the per-kernel dispatch of :func:`region`). Each
-#: is where the parallel kernel's gain on a quiet machine is ten times the cost of a
-#: launch on a busy one (benchmarks/threads.py; docs/performance.md, "Threads").
+#: one thread below this many elements (the per-kernel dispatch of :func:`region`): the
+#: size where a second thread's gain is well above a passive launch (20–60 µs) and the
+#: timing of :func:`region` pays (benchmarks/threads.py; docs/performance.md, "Threads")
 THRESHOLDS = {
     "flow.assembly": 4000,          # Darcy element matrices and CSR gather
     "flow.gradients": 20000,        # pressure gradient and flux at element centres
