@@ -11,7 +11,8 @@ Prints wall times on one and on two threads, their ratio and the machine load fo
 3. ``column``: the strong-coupling Terzaghi column (nz = 80, Δt = 0.0125 s; shortened to
    ``--column-end``) in fresh processes: the defaults of :mod:`wcm_core.threads` on 1
    and on 2 threads, and the previous defaults (libgomp's spinning wait, two OpenBLAS
-   threads, every kernel parallel) on 2 threads, and each of the two old settings alone.
+   threads, the flow kernels always parallel) on 2 threads, and the old settings one at
+   a time.
 
 ``--busy N`` starts N busy-loop processes for the run (killed at the end), the
 artificial load of a shared machine.
@@ -242,16 +243,24 @@ def part_kernels(args):
         row("flow assembly", m, run, args.repeat, reps, "flow.assembly")
 
 
-#: environments of the column runs: (name, environment, every kernel parallel)
+#: the dispatch before wcm_core.threads: the flow kernels always on all threads, the
+#: forming kernels from 4000 elements on (its submodel's PARALLEL_MIN_ELEMENTS)
+OLD_THRESHOLDS = {"flow.assembly": 0, "flow.gradients": 0, "flow.geometry_jacobian": 0,
+                  "forming.explicit": 4000, "forming.stiffness": 4000}
+
+#: environments of the column runs: (name, environment, the previous dispatch)
 COLUMN_CONFIGS = [
     ("new, 1 thread", {"WCM_THREADS": "1"}, False),
     ("new, 2 threads", {"WCM_THREADS": "2"}, False),
     # libgomp's default wait (spin 300 000 times, then sleep), OpenBLAS on 2 threads
     ("old, 2 threads", {"WCM_THREADS": "2", "GOMP_SPINCOUNT": "300000",
                         "OPENBLAS_NUM_THREADS": "2"}, True),
+    ("old, 1 thread", {"WCM_THREADS": "1", "GOMP_SPINCOUNT": "300000",
+                       "OPENBLAS_NUM_THREADS": "2"}, True),
     # one cause at a time
-    ("spin wait only", {"WCM_THREADS": "2", "GOMP_SPINCOUNT": "300000"}, True),
+    ("spin wait + old dispatch", {"WCM_THREADS": "2", "GOMP_SPINCOUNT": "300000"}, True),
     ("2 BLAS thr only", {"WCM_THREADS": "2", "OPENBLAS_NUM_THREADS": "2"}, False),
+    ("old dispatch only", {"WCM_THREADS": "2"}, True),   # passive wait, 1 BLAS thread
 ]
 
 
@@ -261,9 +270,8 @@ def column_child(end, all_parallel):
     from wcm_core import Simulation, threads
     from wcm_coupling.cases import terzaghi_scene
 
-    if all_parallel:        # every kernel on all threads, always
-        for k in threads.THRESHOLDS:
-            threads.THRESHOLDS[k] = 0
+    if all_parallel:        # the previous dispatch: flow always parallel, forming from 4000
+        threads.THRESHOLDS.update(OLD_THRESHOLDS)
         threads.Timings.choose = lambda self, n: n
     sim = Simulation(terzaghi_scene("iqn-ils", nz=80, dt=0.0125, end=end))
     t1 = time.perf_counter()
@@ -282,10 +290,11 @@ def column_child(end, all_parallel):
 def part_column(args):
     print(f"\ncolumn: strong Terzaghi, nz = 80, dt = 0.0125 s, end {args.column_end} s "
           "(fresh process each; run time without set-up)")
-    print(f"{'config':<16} {'run s':>8} {'cpu s':>8} {'vs new 1':>8} {'layer':>6} "
+    print(f"{'config':<24} {'run s':>8} {'cpu s':>8} {'vs new 1':>8} {'layer':>6} "
           f"{'load':>6}  dispatch")
     base = None
-    configs = [("warm-up", {}, False)] + COLUMN_CONFIGS   # compiles or loads the kernels
+    configs = [("warm-up", {}, False)] + [c for c in COLUMN_CONFIGS   # warm-up: compiles
+                                          if args.configs is None or c[0] in args.configs]
     for name, env, allpar in configs:
         e = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""))
         for v in ("OMP_WAIT_POLICY", "GOMP_SPINCOUNT", "OPENBLAS_NUM_THREADS",
@@ -297,14 +306,14 @@ def part_column(args):
         out = subprocess.run(cmd, env=e, capture_output=True, text=True)
         line = [ln for ln in out.stdout.splitlines() if ln.startswith("{")]
         if out.returncode or not line:
-            print(f"{name:<16} failed: {out.stderr.strip().splitlines()[-1:]}")
+            print(f"{name:<24} failed: {out.stderr.strip().splitlines()[-1:]}")
             continue
         r = json.loads(line[-1])
         if name == "warm-up":
             continue
         base = base or r["run_s"]
         dec = ", ".join(f"{k} {v}" for k, v in sorted(r["decisions"].items()))
-        print(f"{name:<16} {r['run_s']:>8.2f} {r['cpu_s']:>8.2f} {r['run_s'] / base:>8.2f} "
+        print(f"{name:<24} {r['run_s']:>8.2f} {r['cpu_s']:>8.2f} {r['run_s'] / base:>8.2f} "
               f"{r['layer']:>6} {r['load']:>6.2f}  {dec}", flush=True)
 
 
@@ -319,6 +328,8 @@ def main():
                     help="elements of the Darcy assembly cases")
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--column-end", type=float, default=0.1, help="end time of the column (s)")
+    ap.add_argument("--configs", nargs="+", default=None,
+                    help="names of the column configurations to run (default: all)")
     ap.add_argument("--column-child", type=float, default=None, help=argparse.SUPPRESS)
     ap.add_argument("--all-parallel", action="store_true", help=argparse.SUPPRESS)
     ap.add_argument("--launch-child", action="store_true", help=argparse.SUPPRESS)
