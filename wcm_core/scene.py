@@ -176,8 +176,9 @@ CORE_SECTIONS = {
     "threads": Section({
         "count": Int(0, "Threads of the compiled element kernels; 0: the environment "
                      "variable WCM_THREADS, else numba's pool (NUMBA_NUM_THREADS, default all "
-                     "cores). Kernels on small meshes run on one thread whatever the count "
-                     "(wcm_core.threads.THRESHOLDS).", ge=0),
+                     "cores). A kernel runs on one thread below its size threshold "
+                     "(wcm_core.threads.THRESHOLDS) and above it on whichever of 1 and this "
+                     "many threads has been faster so far.", ge=0),
         "blas": Int(0, "BLAS threads (numpy/scipy dense linear algebra); 0: the environment's "
                     "OPENBLAS_NUM_THREADS, else 1 (the dense matrices here are small, and "
                     "BLAS threads on a busy machine cost up to 70x).", ge=0),
