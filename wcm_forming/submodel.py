@@ -12,12 +12,9 @@ uses (:mod:`~wcm_forming.coupled_step`) and the reports (:mod:`~wcm_forming.repo
 
 from __future__ import annotations
 
-import contextlib
-
-import numba
 import numpy as np
 
-from wcm_core import Submodel, register_submodel
+from wcm_core import Submodel, register_submodel, threads
 from wcm_core.errors import RunError, SceneError
 from wcm_core.schema import SectionList, SectionMap, validate
 
@@ -166,20 +163,11 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
             raise RunError(f"forming: element {e} is inverted (J = {self.jac[e]:.3g}) at t = "
                            f"{self.t:g} s", {"element": e, "t": self.t})
 
-    @contextlib.contextmanager
-    def _threads(self):
-        """numba threads for the element kernel: all of them for large meshes with
-        ``parallel = true``, one otherwise (a launch costs more than a small step)."""
-        threads = numba.get_num_threads()
-        one = (not self.params["parallel"]
-               or self.mesh.n_elements < ex.PARALLEL_MIN_ELEMENTS)
-        if one:
-            numba.set_num_threads(1)
-        try:
-            yield
-        finally:
-            if one:
-                numba.set_num_threads(threads)
+    def _threads(self, kernel="forming.explicit"):
+        """numba threads for an element kernel (``kernel`` a key of
+        :data:`wcm_core.threads.THRESHOLDS`): the configured count for meshes at or above
+        the kernel's threshold with ``parallel = true``, one otherwise."""
+        return threads.region(kernel, self.mesh.n_elements, self.params["parallel"])
 
     def _forces(self, t):
         with self._threads():
@@ -285,12 +273,14 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                          p["energy_tolerance"], 1e-12 * max(dt, 1e-300)])
         out_int = np.zeros(1, dtype=np.int64)
         steps0 = self.st[ex.S_STEPS]
-        with self._threads():
+        with self._threads() as region:
             status, t_new = ex.run_explicit(
                 t, t + dt, p["max_steps_per_coupling_step"], ctrl, self.X, self.x, self.vhalf,
                 self.m_node, self._external(), self.el, self.ct, self.tools_arr, self.hist,
                 self.bc, self.fint, self.fcon, self.omega2, self.omega2_pairs, self.tool_pos,
                 self.tool_vel, self.st, out_int)
+            # the time per element-step decides between one thread and several
+            region.work *= max(1, int(self.st[ex.S_STEPS] - steps0))
         if status != ex.OK:
             raise reports.explicit_failure(self, status, t_new, int(self.st[ex.S_STEPS] - steps0),
                                            int(out_int[0]))
