@@ -1,31 +1,64 @@
-"""The ``wcm`` command line: run, validate, study, reference (scene keys or registry fields)."""
+"""The ``wcm`` command line: run, validate, study, reference (scene keys or registry fields).
+
+Every subcommand ends with one of the exit codes of :data:`EXIT_CODES` and reports a
+user error as one line on stderr (``wcm: error: ...``), never a traceback;
+docs/reliability.md lists what is checked and what a user sees.
+"""
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import warnings
 
-from .errors import RunError, WcmError
+from .errors import OutputError, RunError, WcmError
+
+#: exit codes of every subcommand (``wcm run --help`` lists them)
+EXIT_DONE, EXIT_REFUSED, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE = 0, 1, 2, 3, 64
+EXIT_CODES = {
+    EXIT_DONE: "done",
+    EXIT_REFUSED: "refused: the scene (or a file or folder given) is invalid, nothing ran",
+    EXIT_FAILED: "the run failed (summary.json says why, outputs up to the failure)",
+    EXIT_INTERRUPTED: "interrupted by Ctrl-C or SIGTERM (summary.json status "
+                      "\"interrupted\", checkpoint.pkl written)",
+    EXIT_USAGE: "usage error on the command line (unknown option, missing argument)",
+}
+_EPILOG = "exit codes: " + "; ".join(f"{k} {v}" for k, v in EXIT_CODES.items())
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its own exit code for usage errors (argparse's 2 is a failed run)."""
+
+    def error(self, message):
+        self.print_usage(sys.stderr)
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message}\n")
 
 
 def _parser():
-    p = argparse.ArgumentParser(
-        prog="wcm",
+    p = _Parser(
+        prog="wcm", epilog=_EPILOG,
         description="Coupled process simulation of wet compression molding (units mm-N-s-t, "
                     "MPa). Outputs: summary.json, history.csv, probes/*.csv, result.pvd + "
                     "vtk/*.vtu (open result.pvd in ParaView), *.png plots.")
     p.add_argument("--version", action="store_true", help="print the version and exit")
     sub = p.add_subparsers(dest="command")
-    r = sub.add_parser("run", help="run a scene")
+    r = sub.add_parser("run", help="run a scene", epilog=_EPILOG,
+                       description="Run a scene. Ctrl-C or SIGTERM ends the run after the "
+                                   "current step with status \"interrupted\" and a "
+                                   "checkpoint; a second Ctrl-C stops at once.")
     r.add_argument("scene", help="scene TOML file")
     r.add_argument("--out", help="output directory (default: out/<scene name>)")
+    r.add_argument("--overwrite", action="store_true",
+                   help="the output directory holds another run: remove its files first "
+                        "(otherwise the run is refused)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
-    v = sub.add_parser("validate", help="check a scene without running it")
+    v = sub.add_parser("validate", help="check a scene without running it", epilog=_EPILOG)
     v.add_argument("scene", help="scene TOML file")
     _study_parser(sub)
-    f = sub.add_parser("reference", help="print the reference of all scene keys (Markdown)")
+    f = sub.add_parser("reference", help="print the reference of all scene keys (Markdown)",
+                       epilog=_EPILOG)
     f.add_argument("--fields", action="store_true",
                    help="the table of registry fields instead (docs/fields.md)")
     f.add_argument("--output", help="write to this file instead of stdout")
@@ -34,7 +67,8 @@ def _parser():
 
 def _study_parser(sub):
     s = sub.add_parser("study", help="work–precision study of a scene (error against run time "
-                                     "across schemes, integrators, steps, meshes)")
+                                     "across schemes, integrators, steps, meshes)",
+                       epilog=_EPILOG)
     s.add_argument("scene", help="scene TOML file")
     s.add_argument("--out", help="output directory (default: out/<scene name>/study)")
     s.add_argument("--schemes", nargs="+",
@@ -114,21 +148,91 @@ def _one_line_warning(message, category, filename, lineno, line=None):
     return f"{category.__name__}: {message}\n"
 
 
+def _write_text(path, text):
+    try:
+        with open(path, "w", encoding="utf-8") as fh:
+            fh.write(text)
+    except OSError as exc:
+        raise OutputError(f"cannot write '{path}': {exc.strerror or exc}") from None
+
+
+def _validate(args):
+    from .driver import Simulation
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    sim = Simulation(scene)  # builds the mesh and submodels: regions and fields checked
+    sim.close()
+    mem = sim.size["memory_bytes"]
+    print(f"{args.scene}: valid; submodels: "
+          f"{', '.join(m.section for m in sim.submodels) or 'none'}; "
+          f"coupling: {scene['coupling']['scheme']}; mesh: {sim.mesh.n_nodes} nodes, "
+          f"{sim.mesh.n_elements} elements; about {sim.size['coupling_steps']} coupling "
+          f"steps and {mem / 2**20:.0f} MiB")
+    return EXIT_DONE
+
+
+class _Signals:
+    """SIGINT/SIGTERM during ``wcm run``: the first asks the run to stop after its step
+    (status "interrupted", a checkpoint), a second one (or one before the run exists)
+    stops at once."""
+
+    def __init__(self):
+        self.sim = None
+        self.old = {}
+
+    def __enter__(self):
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self.old[s] = signal.signal(s, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        if self.sim is None or self.sim.stop_requested:
+            raise KeyboardInterrupt(signal.Signals(signum).name)
+        self.sim.request_stop(signal.Signals(signum).name)
+
+    def __exit__(self, *exc):
+        for s, h in self.old.items():
+            signal.signal(s, h)
+        return False
+
+
+def _run(args):
+    from .driver import Simulation
+    from .scene import load_scene
+
+    scene = load_scene(args.scene)
+    if args.command == "study":
+        return _study(args, scene)
+    out = args.out or os.path.join("out", scene["scene"]["name"])
+    with _Signals() as sig:
+        sig.sim = Simulation(scene, out_dir=out, progress=not args.quiet,
+                             overwrite=args.overwrite)
+        res = sig.sim.run()
+    s = res.summary
+    if s["status"] == "interrupted":
+        print(f"wcm: interrupted ({s['diagnostic']['reason']}) at t = {s['t']:g} s "
+              f"after {s['coupling_steps']} coupling steps; outputs and checkpoint.pkl in "
+              f"{out}/", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    print(f"{s['scene']}: {s['status']} at t = {s['t']:g} s in {s['coupling_steps']} "
+          f"coupling steps, {s['wall_time_s']:.2f} s wall; outputs in {out}/")
+    return EXIT_DONE
+
+
 def main(argv=None):
-    """Entry point of the ``wcm`` console script; returns the exit code."""
+    """Entry point of the ``wcm`` console script; returns the exit code
+    (:data:`EXIT_CODES`)."""
     args = _parser().parse_args(argv)
     warnings.formatwarning = _one_line_warning
     from . import __version__
 
     if args.version:
         print(f"wcm {__version__}")
-        return 0
+        return EXIT_DONE
     if args.command is None:
         _parser().print_help()
-        return 0
-    from .driver import Simulation
-    from .scene import load_scene, reference_markdown
-
+        return EXIT_DONE
     try:
         if args.command == "reference":
             if args.fields:
@@ -136,38 +240,31 @@ def main(argv=None):
 
                 text = fields_markdown()
             else:
+                from .scene import reference_markdown
+
                 text = reference_markdown()
             if args.output:
-                with open(args.output, "w") as fh:
-                    fh.write(text)
+                _write_text(args.output, text)
             else:
                 sys.stdout.write(text)
-            return 0
+            return EXIT_DONE
         if args.command == "validate":
-            scene = load_scene(args.scene)
-            sim = Simulation(scene)  # builds the mesh and submodels: regions and fields checked
-            sim.close()
-            print(f"{args.scene}: valid; submodels: "
-                  f"{', '.join(m.section for m in sim.submodels) or 'none'}; "
-                  f"coupling: {scene['coupling']['scheme']}; mesh: {sim.mesh.n_nodes} nodes, "
-                  f"{sim.mesh.n_elements} elements")
-            return 0
-        scene = load_scene(args.scene)
-        if args.command == "study":
-            return _study(args, scene)
-        out = args.out or os.path.join("out", scene["scene"]["name"])
-        sim = Simulation(scene, out_dir=out, progress=not args.quiet)
-        res = sim.run()
-        s = res.summary
-        print(f"{s['scene']}: {s['status']} at t = {s['t']:g} s in {s['coupling_steps']} "
-              f"coupling steps, {s['wall_time_s']:.2f} s wall; outputs in {out}/")
-        return 0
+            return _validate(args)
+        return _run(args)
     except RunError as exc:
         print(f"wcm: run failed: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_FAILED
     except WcmError as exc:
         print(f"wcm: error: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_REFUSED
+    except MemoryError:
+        print("wcm: run failed: out of memory (make the mesh coarser: mesh.elements)",
+              file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt as exc:
+        what = str(exc) or "SIGINT"
+        print(f"wcm: interrupted ({what}) before the run could stop cleanly", file=sys.stderr)
+        return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -13,6 +13,7 @@ and may overwrite fields between steps with ``sim.registry.write(name, value)``.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import pickle
@@ -25,13 +26,16 @@ import numpy as np
 from .errors import RunError, SceneError, WcmError
 from .mesh import Mesh
 from .meshbuild import check_regions, mesh_from_scene
-from .output import HistoryWriter, ProbeSet, VtkWriter, write_json
+from .output import HistoryWriter, ProbeSet, VtkWriter
+from .output.folder import prepare_output_dir
 from .output.plots import write_plots
+from .output.summary import SummaryWriter
 from .output.units import history_units
 from .plugins import coupling_schemes, load_plugins
 from .registry import FieldRegistry
 from .scene import active_submodels, load_scene
 from .scheme import CouplingScheme, Sequential  # noqa: F401  (public here too)
+from .sizes import check_mesh_size, check_scene_size
 
 
 def declare_core_fields(registry, mesh, fiber_volume_content=0.5, gravity=None):
@@ -116,6 +120,7 @@ class RunResult:
     mesh: object = field(default=None, repr=False)
 
 
+@functools.lru_cache(maxsize=1)
 def _versions():
     import importlib.metadata as md
 
@@ -145,11 +150,18 @@ class Simulation:
         A mesh built in Python (:func:`~wcm_core.mesh.stack_mesh`, :class:`~wcm_core.Mesh`
         with its own node/element/face sets). The scene then has no ``[mesh]`` section:
         the mesh comes from one place only, and a scene with both is refused.
+    overwrite : bool
+        ``out_dir`` holds another run: remove its files first (True) or refuse (False,
+        ``wcm run`` without ``--overwrite``). Never a mix of two runs.
 
     Raises
     ------
     SceneError
-        Bad input, naming the key; nothing is written in that case.
+        Bad input, naming the key; nothing is written in that case. A scene too large
+        for ``time.max_steps`` or the machine's memory is refused before any allocation
+        (:class:`~wcm_core.errors.SizeError`, :mod:`wcm_core.sizes`).
+    OutputError
+        ``out_dir`` cannot be created, or holds another run and not ``overwrite``.
 
     Examples
     --------
@@ -161,12 +173,16 @@ class Simulation:
     0.9
     """
 
-    def __init__(self, scene, out_dir=None, progress=False, restart=None, mesh=None):
+    def __init__(self, scene, out_dir=None, progress=False, restart=None, mesh=None,
+                 overwrite=True):
         load_plugins()
         self.wall0 = _time.perf_counter()
         self.scene = load_scene(scene, external_mesh=mesh is not None)
+        self.size = check_scene_size(self.scene)      # before the mesh is allocated
         self.mesh = mesh_from_scene(self.scene) if mesh is None else _checked_mesh(mesh)
+        self.size = check_mesh_size(self.scene, self.mesh)
         check_regions(self.scene, self.mesh)
+        state = None if restart is None else _read_checkpoint(restart)
         classes = active_submodels(self.scene)
         self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
         problems = [p for m in self.submodels for p in m.check_scene(self.mesh)]
@@ -197,14 +213,18 @@ class Simulation:
         self.diagnostic = None
         self._tol = 1e-9 * self.time["step"]
         self._vtk = None
+        self._stop = None
+        self.checkpoint_path = None
         if out_dir is not None:
-            os.makedirs(out_dir, exist_ok=True)
+            prepare_output_dir(out_dir, overwrite)
             if self.scene["output"]["vtu"]:
                 self._vtk = VtkWriter(out_dir, self.mesh, self.scene["output"]["vtu_interval"])
         self.history = HistoryWriter(None if out_dir is None else
                                      os.path.join(out_dir, "history.csv"))
-        if restart is not None:
-            self._restart(restart)
+        self._summary = SummaryWriter(None if out_dir is None else
+                                      os.path.join(out_dir, "summary.json"), self.summary)
+        if state is not None:
+            self._restart(restart, state)
         self._bar = None
         if progress:
             from tqdm import tqdm
@@ -213,6 +233,7 @@ class Simulation:
                              bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
                                         "[{elapsed}<{remaining}]")
         self._record()
+        self._summary.write(force=True)         # "running" from the first step on
 
     def submodel(self, name):
         """The active submodel switched on by the scene section ``name``.
@@ -279,6 +300,7 @@ class Simulation:
             self.t = self.time["end"]
         self.n_steps += 1
         self._record()
+        self._summary.write()
         if self._bar is not None:
             self._bar.update(dt)
         return dt
@@ -325,6 +347,8 @@ class Simulation:
             "t": self.t,
             "end_time": self.time["end"],
             "coupling_steps": self.n_steps,
+            "checkpoint": self.checkpoint_path,
+            "estimate": self.size,
             "wall_time_s": _time.perf_counter() - self.wall0,
             "active_submodels": [m.section for m in self.submodels],
             "coupling_scheme": self.scene["coupling"]["scheme"],
@@ -335,7 +359,8 @@ class Simulation:
                      "regions": self.mesh.regions()},
             "submodels": {m.section: m.summary() for m in self.submodels},
             "coupling": self._coupling_summary(),
-            "warnings": list(getattr(self.scheme, "regime_warnings", None) or []),
+            "warnings": [*self.scene.warnings,
+                         *(getattr(self.scheme, "regime_warnings", None) or [])],
             "units": self.history_units(),
             "versions": _versions(),
             "inputs": self.scene.raw,
@@ -353,8 +378,7 @@ class Simulation:
         return history_units(self.history.columns, self.submodels, self.scheme)
 
     def _write_summary(self):
-        if self.out_dir is not None:
-            write_json(os.path.join(self.out_dir, "summary.json"), self.summary())
+        self._summary.write(force=True)
 
     def close(self):
         self.history.close()
@@ -392,9 +416,7 @@ class Simulation:
             pickle.dump(state, fh)
         os.replace(tmp, path)
 
-    def _restart(self, path):
-        with open(path, "rb") as fh:
-            state = pickle.load(fh)
+    def _restart(self, path, state):
         names = {m.section for m in self.submodels}
         if set(state["submodels"]) != names:
             raise SceneError([("", f"checkpoint '{path}' holds submodels "
@@ -407,11 +429,55 @@ class Simulation:
             p._done = set(done)
         self.t, self.n_steps = state["t"], state["n_steps"]
 
-    def run(self):
-        """Step to the end time and :meth:`finish`."""
-        while not self.done:
-            self.step()
+    # -- interruption ---------------------------------------------------------------------
+    def request_stop(self, reason="interrupted"):
+        """Ask :meth:`run` to stop after the current step (a signal handler calls it).
+
+        The run then ends with status ``"interrupted"``, a checkpoint in the output folder
+        (``checkpoint.pkl``, continue with ``Simulation(scene, restart=...)``) and its
+        outputs and summary written; ``reason`` (``"SIGINT"``) goes to the diagnostic.
+        """
+        self._stop = reason
+
+    @property
+    def stop_requested(self):
+        return self._stop is not None
+
+    def interrupt(self, reason="interrupted", checkpoint=True):
+        """End the run here with status ``"interrupted"``; return the :class:`RunResult`.
+
+        Between steps the state is whole and a checkpoint is written (``checkpoint``);
+        inside a step (a second Ctrl-C) it is not.
+        """
+        self.status = "interrupted"
+        self.diagnostic = {"error": f"interrupted ({reason})", "type": "Interrupted",
+                           "reason": reason, "t": self.t, "step": self.n_steps}
+        if checkpoint and self.out_dir is not None:
+            self.checkpoint_path = os.path.join(self.out_dir, "checkpoint.pkl")
+            self.checkpoint(self.checkpoint_path)
         return self.finish()
+
+    def run(self):
+        """Step to the end time and :meth:`finish`; :meth:`request_stop` (or Ctrl-C)
+        ends it early with status ``"interrupted"``."""
+        try:
+            while not self.done and self._stop is None:
+                self.step()
+        except KeyboardInterrupt:      # inside a step: the state is not whole, no checkpoint
+            if self.status == "running":
+                self.interrupt("KeyboardInterrupt", checkpoint=False)
+            raise
+        if self._stop is not None and self.status == "running":
+            return self.interrupt(self._stop)
+        return self.finish()
+
+
+def _read_checkpoint(path):
+    try:
+        with open(path, "rb") as fh:
+            return pickle.load(fh)
+    except (OSError, pickle.UnpicklingError, EOFError) as exc:
+        raise SceneError([("", f"checkpoint '{path}' cannot be read: {exc}")]) from None
 
 
 def run(scene, out_dir=None, progress=False):

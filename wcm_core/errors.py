@@ -61,3 +61,13 @@ class RunError(WcmError, RuntimeError):
     def __init__(self, message, diagnostic=None):
         super().__init__(message)
         self.diagnostic = dict(diagnostic or {})
+
+
+class OutputError(WcmError):
+    """An output folder or file cannot be used: it cannot be created or written, or it
+    holds another run (refused unless ``--overwrite`` / ``overwrite=True``)."""
+
+
+class SizeError(SceneError):
+    """A scene is too large to run: more coupling steps than ``time.max_steps`` or more
+    memory than the machine has, refused before anything is allocated."""

@@ -13,12 +13,14 @@ from __future__ import annotations
 import copy
 import os
 import sys
+import warnings
 
 from .errors import SceneError
 from .plugins import coupling_schemes, submodels
 from .schema import (
     Bool,
     Choice,
+    FileName,
     Float,
     Int,
     Named,
@@ -126,7 +128,7 @@ MESH = Section({
 }, "The mesh.", check=_mesh_check)
 
 PROBE = Section({
-    "name": Str(doc="File name of the probe: probes/NAME.csv."),
+    "name": FileName(doc="File name of the probe: probes/NAME.csv (a plain file name)."),
     "point": Vector(3, None, "Sample point.", "mm"),
     "line": Vector(2, None, "Line [[x0, y0, z0], [x1, y1, z1]] sampled at n points.", "mm",
                    item=Vector(3)),
@@ -143,7 +145,8 @@ PROBE = Section({
 
 CORE_SECTIONS = {
     "scene": Section({
-        "name": Str("scene", "Name of the scene (summary and plot titles)."),
+        "name": FileName("scene", "Name of the scene (summary, plot titles and the default "
+                          "output folder out/NAME: a plain file name, no '/' or '..')."),
         "description": Str(None, "Free text, echoed in the summary."),
     }, "What the scene is."),
     "time": Section({
@@ -246,6 +249,8 @@ class Scene(dict):
     path = None
     raw = None
     regions = ()
+    #: warnings about the set-up (:func:`setup_warnings`), copied to summary.json
+    warnings = ()
     #: True when the mesh is not described by the scene but passed as ``mesh=``
     external_mesh = False
 
@@ -284,20 +289,67 @@ def load_scene(source, external_mesh=False):
         raw = copy.deepcopy(source)
     else:
         path = os.fspath(source)
-        try:
-            with open(path, "rb") as fh:
-                raw = tomllib.load(fh)
-        except FileNotFoundError:
-            raise SceneError([("", f"scene file '{path}' does not exist")]) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise SceneError([("", f"scene file '{path}' is not valid TOML: {exc}")]) from None
+        raw = _read_toml(path)
     if external_mesh and isinstance(raw, dict) and "mesh" in raw:
         raise SceneError([("mesh", _MESH_TWICE)])
     valid = validate(scene_schema(external_mesh=external_mesh), raw)
     scene = Scene(valid)
     scene.path, scene.raw, scene.regions = path, raw, list(valid.regions)
     scene.external_mesh = external_mesh
+    scene.warnings = setup_warnings(scene)
+    for w in scene.warnings:
+        warnings.warn(w, SetupWarning, stacklevel=2)
     return scene
+
+
+class SetupWarning(UserWarning):
+    """A scene that runs but whose set-up is likely not what was meant."""
+
+
+def _read_toml(path):
+    """The TOML file at ``path`` as a dict; every way it can fail is one SceneError line."""
+    try:
+        with open(path, "rb") as fh:
+            data = fh.read()
+    except FileNotFoundError:
+        raise SceneError([("", f"scene file '{path}' does not exist")]) from None
+    except IsADirectoryError:
+        raise SceneError([("", f"scene file '{path}' is a directory, not a TOML file")]) \
+            from None
+    except OSError as exc:
+        raise SceneError([("", f"scene file '{path}' cannot be read: "
+                               f"{exc.strerror or exc}")]) from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        col = exc.start - (data.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise SceneError([("", f"scene file '{path}' is not UTF-8 text: byte "
+                               f"0x{data[exc.start]:02x} at line {line}, column {col} "
+                               "(save the file as UTF-8)")]) from None
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SceneError([("", f"scene file '{path}' is not valid TOML: {exc}")]) from None
+
+
+def setup_warnings(scene):
+    """Set-ups that run but are likely not what was meant, as messages naming the key.
+
+    The core's: a coupling step longer than the run, probe times after ``time.end``.
+    Submodels add their own through :meth:`~wcm_core.submodel.Submodel.check_scene`.
+    """
+    out = []
+    t = scene["time"]
+    if t["step"] > t["end"]:
+        out.append(f"time.step = {t['step']:g} s is longer than time.end = {t['end']:g} s: "
+                   f"the run is one coupling step of {t['end']:g} s")
+    for i, p in enumerate((scene.get("output") or {}).get("probes") or []):
+        late = [s for s in p["times"] if s > t["end"] * (1 + 1e-12)]
+        if late:
+            out.append(f"output.probes[{i}].times: {', '.join(f'{s:g}' for s in late)} s "
+                       f"after time.end = {t['end']:g} s is never sampled")
+    return out
 
 
 _MESH_TWICE = ("the mesh is passed as Simulation(mesh=...), so the scene must not have a "

@@ -27,6 +27,7 @@ from .schema_keys import (  # noqa: F401  (the key types are part of this module
     Bool,
     Choice,
     Context,
+    FileName,
     Float,
     History,
     Int,

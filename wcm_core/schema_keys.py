@@ -9,6 +9,7 @@ validated history (a constant or ``[[t, v], ...]``) at a time.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -170,6 +171,33 @@ class Str(Key):
     def check(self, value, path, ctx):
         if not isinstance(value, str) or not value:
             return ctx.error(path, f"expected a non-empty string, got {_kind(value)} {value!r}")
+        return value
+
+
+class FileName(Str):
+    """A string used as a file or folder name (``out/NAME``, ``probes/NAME.csv``): no
+    path separators, no ``..``, not absolute, not hidden, no control characters, at most
+    100 characters, so that a scene received from someone else cannot write outside its
+    output folder."""
+
+    type_name = "file name"
+
+    def check(self, value, path, ctx):
+        if Str.check(self, value, path, ctx) is _INVALID:
+            return _INVALID
+        bad = None
+        if len(value) > 100:
+            bad = "longer than 100 characters"
+        elif any(c in value for c in "/\\:") or os.path.isabs(value):
+            bad = "contains a path separator ('/', '\\' or ':')"
+        elif value.startswith(".") or value.strip() != value:
+            bad = "starts with '.' or has leading/trailing spaces"
+        elif any(ord(c) < 32 or ord(c) == 127 for c in value):
+            bad = "contains control characters"
+        if bad:
+            return ctx.error(path, f"must be a plain file name (letters, digits, '_', '-', "
+                                   f"'.'; it names the output file or folder), got "
+                                   f"{value!r}, which {bad}")
         return value
 
 

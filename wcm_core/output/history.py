@@ -1,10 +1,18 @@
-"""history.csv: one row per coupling step, flushed after every row."""
+"""history.csv: one row per coupling step, flushed after every row.
+
+The memory a long run's history takes is bounded: with a file, only the last ``tail``
+rows stay in memory (``rows``) and :meth:`HistoryWriter.arrays` reads the file back;
+without one the columns are kept as packed float arrays (8 bytes a value, not a dict
+per row: 3 KB a step before).
+"""
 
 from __future__ import annotations
 
 import csv
 import math
 import os
+from array import array
+from collections import deque
 
 import numpy as np
 
@@ -26,42 +34,71 @@ class HistoryWriter:
     Parameters
     ----------
     path : str or None
-        Target file; None keeps the rows in memory only.
+        Target file; None keeps the rows in memory only (packed float columns).
+    tail : int
+        Rows kept as dicts in :attr:`rows` (the latest last).
+
+    Attributes
+    ----------
+    rows : deque of dict
+        The last ``tail`` rows as appended.
+    n_rows : int
+        Rows appended so far.
     """
 
-    def __init__(self, path):
+    def __init__(self, path, tail=1000):
         self.path = path
         self.columns = []
-        self.rows = []
+        self.rows = deque(maxlen=tail)
+        self.n_rows = 0
+        self._packed = {}       # column -> array('d') (in memory only)
         self._fh = None
 
     def append(self, row):
         new = [k for k in row if k not in self.columns]
         self.rows.append(dict(row))
+        self.columns += new
         if self.path is None:
-            self.columns += new
-            return
-        if new or self._fh is None:
-            self.columns += new
-            self._rewrite()
+            for c in new:
+                self._packed[c] = array("d", [math.nan]) * self.n_rows
+            for c in self.columns:
+                self._packed[c].append(_num(row.get(c)))
+        elif new or self._fh is None:
+            self._rewrite(row)
         else:
-            self._fh.write(",".join(_fmt(row.get(c)) for c in self.columns) + "\n")
+            self._fh.write(self._line(row))
             self._fh.flush()
+        self.n_rows += 1
 
-    def _rewrite(self):
+    def _line(self, row):
+        return ",".join(_fmt(row.get(c)) for c in self.columns) + "\n"
+
+    def _rewrite(self, row):
+        """The file again with the wider header: the earlier rows from the file itself."""
+        old = []
         if self._fh is not None:
             self._fh.close()
+            with open(self.path, newline="") as fh:
+                old = list(csv.reader(fh))[1:]
         tmp = self.path + ".tmp"
+        pad = len(self.columns)
         with open(tmp, "w") as fh:
             fh.write(",".join(self.columns) + "\n")
-            for r in self.rows:
-                fh.write(",".join(_fmt(r.get(c)) for c in self.columns) + "\n")
+            for r in old:
+                fh.write(",".join(r + [""] * (pad - len(r))) + "\n")
+            fh.write(self._line(row))
         os.replace(tmp, self.path)
         self._fh = open(self.path, "a")
 
     def arrays(self):
-        """Columns as float arrays (missing entries are NaN)."""
-        return {c: np.array([_num(r.get(c)) for r in self.rows]) for c in self.columns}
+        """Columns as float arrays over every row (missing entries are NaN)."""
+        if self.path is None:
+            return {c: np.array(self._packed[c]) for c in self.columns}
+        if self._fh is not None:
+            self._fh.flush()
+        if self.n_rows == 0 or not os.path.exists(self.path):
+            return {c: np.array([]) for c in self.columns}
+        return read_csv(self.path)
 
     def close(self):
         if self._fh is not None:
@@ -70,6 +107,8 @@ class HistoryWriter:
 
 
 def _num(v):
+    if v in ("True", "False"):          # a bool column read back from the file
+        return float(v == "True")
     try:
         return float(v)
     except (TypeError, ValueError):
