@@ -306,6 +306,14 @@ class SetupWarning(UserWarning):
     """A scene that runs but whose set-up is likely not what was meant."""
 
 
+def setup_warning(scene, message):
+    """Warn about a set-up (one line on the command line) and keep the message for
+    summary.json ``warnings``; submodels call it from ``check_scene``."""
+    if isinstance(getattr(scene, "warnings", None), list):
+        scene.warnings.append(message)
+    warnings.warn(message, SetupWarning, stacklevel=2)
+
+
 def _read_toml(path):
     """The TOML file at ``path`` as a dict; every way it can fail is one SceneError line."""
     try:

@@ -75,7 +75,8 @@ class Sequential(CouplingScheme):
         active = {m.section for m in self.submodels}
         if {"forming", "flow"} <= active:
             raise SceneError([("coupling.scheme", "'none' runs forming or flow alone; with "
-                                                  "both active choose 'weak' or 'strong'")])
+                                                  "both active choose 'weak', 'strong' or "
+                                                  "'monolithic'")])
 
     def advance(self, t, dt):
         for m in self.submodels:

@@ -276,12 +276,15 @@ class TwoWayCoupling(CouplingScheme):
         implicit = isinstance(sk, Skeleton) and sk.integrator == "implicit"
         if not supported or not implicit:
             i = self.force_tools[0]
+            # one rule (docs/coupling.md): force control in a coupled scene is monolithic
+            # + implicit only; the fix named is the part the scene does not have yet
+            fix = (f"use {sk.section}.integrator = \"implicit\"" if supported else
+                   f"use coupling.scheme = \"monolithic\" with {sk.section}.integrator = "
+                   "\"implicit\"")
             raise SceneError([(f"tools[{i}].force", f"coupling scheme "
                                f"'{self.params['scheme']}': a force-controlled tool must "
-                               "balance the resin pressure on its face; use "
-                               f"coupling.scheme = \"monolithic\" with {sk.section}.integrator"
-                               " = \"implicit\", or prescribe the tool's velocity or "
-                               "displacement")])
+                               f"balance the resin pressure on its face; {fix}, or prescribe "
+                               "the tool's velocity or displacement")])
         self.registry.declare("tool_fluid_force", "global", (len(tools), 3), "N", "coupling",
                               "Resin part of the force each tool exerts on the stack, "
                               "−∮ p n da over the faces it presses on")

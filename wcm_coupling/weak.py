@@ -19,6 +19,10 @@ class WeakCoupling(TwoWayCoupling):
 
     parameters = Section({"time_scheme": TIME_SCHEME})
 
+    def setup(self):
+        super().setup()
+        self.setup_force_controlled_tools(supported=False)   # refused: no resin force back
+
     def advance(self, t, dt):
         self.skeleton.advance(t, dt)
         self.flow.advance(t, dt)

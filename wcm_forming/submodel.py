@@ -19,6 +19,7 @@ import numpy as np
 
 from wcm_core import Submodel, register_submodel
 from wcm_core.errors import RunError, SceneError
+from wcm_core.scene import setup_warning
 from wcm_core.schema import SectionList, SectionMap, validate
 
 from . import explicit as ex
@@ -32,6 +33,7 @@ from .implicit import QuasiStatic
 from .law_kernels import make_laws, material_of_elements, pack_laws
 from .mass_scaling import density_factors, lump_masses
 from .schema import BOUNDARY, MATERIAL, SCHEMA, TOOL, scene_problems
+from .setup_checks import setup_checks
 from .state import CONTACT_STATE, TOOL_STATE, build_boundary, build_elements, build_tools
 
 
@@ -66,7 +68,11 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self.implicit = None
 
     def check_scene(self, mesh):
-        return scene_problems(self.materials, self.tools, self.boundary, mesh)
+        problems, notes = setup_checks(self.scene, self.tools, self.boundary, self.materials,
+                                       mesh)
+        for note in notes:
+            setup_warning(self.scene, note)
+        return scene_problems(self.materials, self.tools, self.boundary, mesh) + problems
 
     # -- declaration and set-up ------------------------------------------------------
     def declare(self, registry, mesh):
