@@ -3,6 +3,8 @@ docs (issue 18): one rule, one message each."""
 
 import copy
 import os
+import subprocess
+import sys
 
 import pytest
 import tomllib
@@ -89,3 +91,32 @@ def test_none_with_both_submodels_lists_every_coupling():
     sc.pop("tools")
     with pytest.raises(SceneError, match="'weak', 'strong' or 'monolithic'"):
         Simulation(sc)
+
+
+def test_cold_numba_cache_detected(tmp_path):
+    code = ("import wcm_core.plugins as p; p.load_plugins(); "
+            "from wcm_core.plugins import submodels; from wcm_core.jitcache import "
+            "cold_packages; print(cold_packages([submodels.get('forming'), "
+            "submodels.get('flow')]))")
+    env = {**os.environ, "PYTHONPATH": ROOT, "NUMBA_CACHE_DIR": str(tmp_path / "empty")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=300)
+    assert out.stdout.strip() == "['wcm_flow', 'wcm_forming']", out.stderr
+    from wcm_core.jitcache import cold_packages
+    from wcm_core.plugins import submodels
+
+    Simulation(compaction_scene(KIT)).close()     # has compiled (or loaded) forming's
+    assert cold_packages([submodels.get("forming")]) == []
+
+
+def test_cli_says_it_compiles(tmp_path, capsys, monkeypatch):
+    import wcm_core.jitcache as jc
+    from wcm_core.cli import main
+
+    monkeypatch.setattr(jc, "cold_packages", lambda classes: ["wcm_forming"])
+    f = tmp_path / "s.toml"
+    f.write_text('[time]\nend = 1.0\nstep = 0.5\n[mesh]\nsize = [1.0, 1.0]\n'
+                 'elements = [1, 1]\nplies = { count = 1, thickness = 1.0 }\n'
+                 '[motion]\nclosing_velocity = 0.1\n')
+    assert main(["validate", str(f)]) == 0
+    assert "compiling kernels (first run only)… (wcm_forming)" in capsys.readouterr().err

@@ -161,6 +161,7 @@ def _validate(args):
     from .scene import load_scene
 
     scene = load_scene(args.scene)
+    _announce_compile(scene)
     sim = Simulation(scene)  # builds the mesh and submodels: regions and fields checked
     sim.close()
     mem = sim.size["memory_bytes"]
@@ -197,11 +198,22 @@ class _Signals:
         return False
 
 
+def _announce_compile(scene):
+    """The one line a first run prints while numba compiles (wcm_core.jitcache)."""
+    from .jitcache import announce_compile
+    from .plugins import coupling_schemes
+    from .scene import active_submodels
+
+    announce_compile([*active_submodels(scene), coupling_schemes.get(
+        scene["coupling"]["scheme"])])
+
+
 def _run(args):
     from .driver import Simulation
     from .scene import load_scene
 
     scene = load_scene(args.scene)
+    _announce_compile(scene)
     if args.command == "study":
         return _study(args, scene)
     out = args.out or os.path.join("out", scene["scene"]["name"])
