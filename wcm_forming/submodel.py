@@ -36,6 +36,10 @@ from .schema import BOUNDARY, MATERIAL, SCHEMA, TOOL, scene_problems
 from .setup_checks import setup_checks
 from .state import CONTACT_STATE, TOOL_STATE, build_boundary, build_elements, build_tools
 
+#: explicit steps between two updates of the contact penalty and the hourglass stiffness
+#: inside a coupling step (50 made the penalty a delayed stiffness that blew up)
+PENALTY_UPDATE_STEPS = 1000
+
 
 @register_submodel
 class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
@@ -251,13 +255,30 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         ct.pair_penalty_end[:] = target
         ct.penalty_span[:] = t0, t1
 
+    def _penalty_parts(self, dt):
+        """Parts of the coupling step between two updates of the stiffnesses that follow
+        the compaction (contact penalty, hourglass K_3): about
+        :data:`PENALTY_UPDATE_STEPS` explicit steps each, so that they lag that many
+        explicit steps behind whatever the coupling step. (Updated once per coupling
+        step, the punch force of dry_compaction.toml at 1 s was 382 N with time.step =
+        0.02 s and 73 N with 1 s: the hourglass stiffness of the uncompacted stack let
+        the stack ripple under the punch; docs/reliability.md.) A coupling step shorter
+        than that is one part: nothing changes there."""
+        h = self.params["time_step"] or self.st[ex.S_DT_BASE]
+        if not h > 0:
+            om2 = max(float(self.omega2.max(initial=0.0)),
+                      float(self.omega2_pairs.max(initial=0.0)))
+            h = self.params["safety_factor"] * 2.0 / np.sqrt(om2) if om2 > 0 else dt
+        return max(1, int(np.ceil(dt / (PENALTY_UPDATE_STEPS * h) - 1e-9)))
+
     def _update_hourglass(self):
-        """Hourglass stiffness k_i = c_hg K_i V0 Σ|B̄|², frozen for the next coupling step.
+        """Hourglass stiffness k_i = c_hg K_i V0 Σ|B̄|², frozen for the next coupling step
+        (explicit: for the next part of it, :meth:`_penalty_parts`).
 
         K_1, K_2: the membrane law's small-strain moduli (constant: the udncf fiber
         tangent jumps 2000× between tension and compression, and a hourglass stiffness
         following it pumps energy into the mesh); K_3: the current thickness tangent
-        (compaction stiffening, smooth), updated between coupling steps.
+        (compaction stiffening, smooth), updated between coupling steps (and their parts).
         """
         el = self.el
         k = self.hg_moduli.copy()
@@ -291,12 +312,22 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                          p["energy_tolerance"], 1e-12 * max(dt, 1e-300)])
         out_int = np.zeros(1, dtype=np.int64)
         steps0 = self.st[ex.S_STEPS]
+        fext = self._external()
+        n = self._penalty_parts(dt)
         with self._threads():
-            status, t_new = ex.run_explicit(
-                t, t + dt, p["max_steps_per_coupling_step"], ctrl, self.X, self.x, self.vhalf,
-                self.m_node, self._external(), self.el, self.ct, self.tools_arr, self.hist,
-                self.bc, self.fint, self.fcon, self.omega2, self.omega2_pairs, self.tool_pos,
-                self.tool_vel, self.st, out_int)
+            for k in range(n):     # the stiffnesses follow the compaction inside the step
+                a, b = t + dt * k / n, (t + dt * (k + 1) / n if k < n - 1 else t + dt)
+                if k:
+                    self._update_hourglass()
+                    self._update_penalty(a, b)
+                left = p["max_steps_per_coupling_step"] - int(self.st[ex.S_STEPS] - steps0)
+                status, t_new = ex.run_explicit(
+                    a, b, left, ctrl, self.X, self.x, self.vhalf, self.m_node, fext, self.el,
+                    self.ct, self.tools_arr, self.hist, self.bc, self.fint, self.fcon,
+                    self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel, self.st,
+                    out_int)
+                if status != ex.OK:
+                    break
         if status != ex.OK:
             raise reports.explicit_failure(self, status, t_new, int(self.st[ex.S_STEPS] - steps0),
                                            int(out_int[0]))
