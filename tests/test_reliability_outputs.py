@@ -184,3 +184,13 @@ def test_history_memory_bounded(tmp_path):
     tracemalloc.stop()
     assert used < 12e6          # packed: 8 bytes a value (4.8 MB), not a dict per row
     assert m.arrays()["c3"][19999] == 19999.0
+
+
+def test_one_element_mesh_writes_vtu(tmp_path):
+    """A one-element mesh's scalar fields were 0-d arrays meshio refused (a traceback)."""
+    f = tmp_path / "one.toml"
+    f.write_text(LONG.replace("end = 1000.0", "end = 0.002").replace("vtu = false",
+                                                                      "vtu = true"))
+    assert main(["run", str(f), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert sorted(os.listdir(tmp_path / "o" / "vtk")) == ["step_00000.vtu", "step_00001.vtu",
+                                                         "step_00002.vtu"]

@@ -269,6 +269,10 @@ def main(argv=None):
     except WcmError as exc:
         print(f"wcm: error: {exc}", file=sys.stderr)
         return EXIT_REFUSED
+    except OSError as exc:       # an output that cannot be written during the run
+        where = f" '{exc.filename}'" if getattr(exc, "filename", None) else ""
+        print(f"wcm: run failed: cannot write{where}: {exc.strerror or exc}", file=sys.stderr)
+        return EXIT_FAILED
     except MemoryError:
         print("wcm: run failed: out of memory (make the mesh coarser: mesh.elements)",
               file=sys.stderr)

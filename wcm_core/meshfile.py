@@ -125,14 +125,19 @@ def write_vtu(path, mesh, points=None, point_data=None, cell_data=None):
         Nodal fields (n, …) and element fields (m, …).
     """
     pts = mesh.points if points is None else np.asarray(points)
-    cd = {k: [np.asarray(v).reshape(mesh.n_elements, -1).squeeze()] for k, v in
-          (cell_data or {}).items()}
-    pd = {k: np.asarray(v).reshape(mesh.n_nodes, -1).squeeze() for k, v in
-          (point_data or {}).items()}
+    cd = {k: [_columns(v, mesh.n_elements)] for k, v in (cell_data or {}).items()}
+    pd = {k: _columns(v, mesh.n_nodes) for k, v in (point_data or {}).items()}
     m = meshio.Mesh(pts, [("hexahedron", mesh.cells)], point_data=pd, cell_data=cd)
     tmp = f"{path}.tmp.vtu"
     meshio.write(tmp, m, file_format="vtu")
     os.replace(tmp, path)
+
+
+def _columns(v, n):
+    """(n,) for a scalar field, (n, k) otherwise — also for n = 1 (squeeze() made a
+    one-element mesh's scalar a 0-d array, which meshio refused)."""
+    a = np.asarray(v).reshape(n, -1)
+    return a[:, 0] if a.shape[1] == 1 else a
 
 
 def write_pvd(path, entries):
