@@ -16,7 +16,6 @@ from __future__ import annotations
 import functools
 import math
 import os
-import pickle
 import platform
 import time as _time
 from dataclasses import dataclass, field
@@ -33,6 +32,7 @@ from .output.summary import SummaryWriter
 from .output.units import history_units
 from .plugins import coupling_schemes, load_plugins
 from .registry import FieldRegistry
+from .run_control import RunControl, _read_checkpoint
 from .scene import active_submodels, load_scene
 from .scheme import CouplingScheme, Sequential  # noqa: F401  (public here too)
 from .sizes import check_mesh_size, check_scene_size
@@ -133,7 +133,7 @@ def _versions():
     return v
 
 
-class Simulation:
+class Simulation(RunControl):
     """A scene built and ready to step.
 
     Parameters
@@ -393,69 +393,13 @@ class Simulation:
             self.status = "completed" if self.done else "stopped"
         self._write_summary()
         self.close()
+        history = self.history.arrays()     # read back from history.csv once
         if self.out_dir is not None and self.scene["output"]["plots"]:
-            write_plots(self.out_dir, self.history.arrays(), self.probes.probes,
+            write_plots(self.out_dir, history, self.probes.probes,
                         self.scene["scene"]["name"], self.history_units())
-        return RunResult(self.history.arrays(), {p.name: p.arrays() for p in self.probes.probes},
+        return RunResult(history, {p.name: p.arrays() for p in self.probes.probes},
                          {k: np.array(v) for k, v in self.registry.values().items()},
                          self.summary(), self.out_dir, self.mesh)
-
-    # -- checkpoints ---------------------------------------------------------------------
-    def checkpoint(self, path):
-        """Write everything needed to continue this run later (pickle, atomic).
-
-        Continue with ``Simulation(scene, restart=path)``; the continued run gives the
-        same numbers as an uninterrupted one.
-        """
-        state = {"t": self.t, "n_steps": self.n_steps,
-                 "submodels": {m.section: m.snapshot() for m in self.submodels},
-                 "scheme": self.scheme.snapshot(), "registry": self.registry.snapshot(),
-                 "probes_done": [sorted(p._done) for p in self.probes.probes]}
-        tmp = f"{path}.tmp"
-        with open(tmp, "wb") as fh:
-            pickle.dump(state, fh)
-        os.replace(tmp, path)
-
-    def _restart(self, path, state):
-        names = {m.section for m in self.submodels}
-        if set(state["submodels"]) != names:
-            raise SceneError([("", f"checkpoint '{path}' holds submodels "
-                                   f"{sorted(state['submodels'])}, the scene has {sorted(names)}")])
-        self.registry.restore(state["registry"])
-        for m in self.submodels:
-            m.restore(state["submodels"][m.section])
-        self.scheme.restore(state["scheme"])
-        for p, done in zip(self.probes.probes, state["probes_done"]):
-            p._done = set(done)
-        self.t, self.n_steps = state["t"], state["n_steps"]
-
-    # -- interruption ---------------------------------------------------------------------
-    def request_stop(self, reason="interrupted"):
-        """Ask :meth:`run` to stop after the current step (a signal handler calls it).
-
-        The run then ends with status ``"interrupted"``, a checkpoint in the output folder
-        (``checkpoint.pkl``, continue with ``Simulation(scene, restart=...)``) and its
-        outputs and summary written; ``reason`` (``"SIGINT"``) goes to the diagnostic.
-        """
-        self._stop = reason
-
-    @property
-    def stop_requested(self):
-        return self._stop is not None
-
-    def interrupt(self, reason="interrupted", checkpoint=True):
-        """End the run here with status ``"interrupted"``; return the :class:`RunResult`.
-
-        Between steps the state is whole and a checkpoint is written (``checkpoint``);
-        inside a step (a second Ctrl-C) it is not.
-        """
-        self.status = "interrupted"
-        self.diagnostic = {"error": f"interrupted ({reason})", "type": "Interrupted",
-                           "reason": reason, "t": self.t, "step": self.n_steps}
-        if checkpoint and self.out_dir is not None:
-            self.checkpoint_path = os.path.join(self.out_dir, "checkpoint.pkl")
-            self.checkpoint(self.checkpoint_path)
-        return self.finish()
 
     def run(self):
         """Step to the end time and :meth:`finish`; :meth:`request_stop` (or Ctrl-C)
@@ -470,14 +414,6 @@ class Simulation:
         if self._stop is not None and self.status == "running":
             return self.interrupt(self._stop)
         return self.finish()
-
-
-def _read_checkpoint(path):
-    try:
-        with open(path, "rb") as fh:
-            return pickle.load(fh)
-    except (OSError, pickle.UnpicklingError, EOFError) as exc:
-        raise SceneError([("", f"checkpoint '{path}' cannot be read: {exc}")]) from None
 
 
 def run(scene, out_dir=None, progress=False):
