@@ -59,7 +59,8 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
     submodel sets pr_k1 = factor · K_d / L_d of the element under the node (its tangent
     K_d in the material direction d closest to the tool normal, its length
     L_d = 1/√(2 Σ_a (B̄_a·d)²) in that direction), so the penalty is scaled to the softest
-    material that touches and follows compaction stiffening one coupling step behind,
+    material that touches and follows compaction stiffening one coupling step (or one
+    part of ~1000 explicit steps of a longer one, ``wcm_forming.submodel``) behind,
     continuously. Within a step it does not depend on positions: the contact springs
     are linear and symmetric. (Rejected after trying them: a penalty following the
     element's tangent instantly couples the node to the element's other nodes through a
