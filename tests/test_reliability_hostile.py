@@ -1,0 +1,78 @@
+"""Hostile input, generated (hypothesis): any bytes as a scene file, any names, any values
+of the core's keys are read or refused with a SceneError, never another exception."""
+
+import os
+import tempfile
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from wcm_core import SceneError, load_scene
+from wcm_core.cli import main
+
+BASE = {"scene": {"name": "ok"}, "time": {"end": 1.0, "step": 0.5},
+        "mesh": {"size": [2.0, 2.0], "elements": [2, 1], "plies": {"count": 1,
+                                                                     "thickness": 1.0}},
+        "motion": {"closing_velocity": 0.1}}
+
+values = st.recursive(st.none() | st.booleans() | st.integers() | st.floats()
+                      | st.text(max_size=20), lambda c: st.lists(c, max_size=4)
+                      | st.dictionaries(st.text(max_size=8), c, max_size=4), max_leaves=12)
+FAST = settings(max_examples=150, deadline=None,
+                suppress_health_check=[HealthCheck.function_scoped_fixture])
+
+
+@FAST
+@given(st.binary(max_size=400))
+def test_any_bytes_read_or_refused(data):
+    with tempfile.NamedTemporaryFile("wb", suffix=".toml", delete=False) as fh:
+        fh.write(data)
+    try:
+        load_scene(fh.name)
+    except SceneError as exc:
+        assert exc.problems
+        if exc.keys == [""]:            # the file itself: one line naming it
+            assert fh.name in str(exc) and "\n" not in str(exc)
+    finally:
+        os.unlink(fh.name)
+
+
+@FAST
+@given(st.text(max_size=30))
+def test_any_scene_name_is_safe_or_refused(name):
+    try:
+        sc = load_scene({**BASE, "scene": {"name": name}})
+    except SceneError as exc:
+        assert exc.keys == ["scene.name"]
+        return
+    n = sc["scene"]["name"]
+    assert os.path.basename(n) == n and not n.startswith(".") and not os.path.isabs(n)
+    assert os.path.normpath(os.path.join("out", n)).startswith("out" + os.sep)
+
+
+@FAST
+@given(st.sampled_from([("time", "end"), ("time", "step"), ("time", "max_steps"),
+                        ("mesh", "elements"), ("mesh", "size"), ("motion",
+                                                                 "closing_velocity")]),
+       values)
+def test_any_value_of_a_core_key_read_or_refused(key, value):
+    sec, k = key
+    sc = {**BASE, sec: {**BASE[sec], k: value}}
+    try:
+        load_scene(sc)
+    except SceneError as exc:
+        assert exc.problems
+
+
+@settings(max_examples=25, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.binary(max_size=200))
+def test_cli_validate_never_tracebacks(capsys, data):
+    with tempfile.NamedTemporaryFile("wb", suffix=".toml", delete=False) as fh:
+        fh.write(data)
+    try:
+        code = main(["validate", fh.name])
+    finally:
+        os.unlink(fh.name)
+    err = capsys.readouterr().err
+    assert code in (0, 1) and "Traceback" not in err
