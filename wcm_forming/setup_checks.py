@@ -56,8 +56,10 @@ def _planes(tools, mesh):
         region = tool_region(tool)
         if not mesh.has_region(region) or len(mesh.region_faces(region)) == 0:
             continue        # reported by the region checks
-        p, n = tool_plane(mesh, tool)
-        out.append((i, tool, p, n))
+        with np.errstate(invalid="ignore", divide="ignore"):
+            p, n = tool_plane(mesh, tool)
+        if np.all(np.isfinite(n)):      # else: not a flat side, reported by scene_problems
+            out.append((i, tool, p, n))
     return out
 
 
