@@ -54,6 +54,10 @@ def test_strip_monolithic_numbers_match_a_hand_computation():
 def test_weak_coupling_on_mandel_warns_and_says_so_in_the_summary(tmp_path, capsys):
     s = mandel(nx=10, nz=5)
     s["coupling"] = {"scheme": "weak"}
+    # weak refuses a force-controlled tool (docs/reliability.md): the plate is held instead;
+    # the consolidation numbers do not depend on the load
+    for k in ("force", "mass"):
+        s["tools"][0].pop(k)
     s["time"]["end"] = 0.005
     sim, warned = build(s, str(tmp_path))
     assert len(warned) == 1 and "weak" in warned[0] and "undrained" in warned[0]
