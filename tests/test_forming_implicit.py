@@ -86,7 +86,10 @@ def test_dry_compaction_matches_explicit_and_the_law(compaction_runs):
     diff = np.abs(im_rows[big, 1] / ex_rows[big, 1] - 1.0)
     print(f"compaction: implicit vs explicit punch force, max {diff.max():.2e} relative; "
           f"end {im_rows[-1, 1]:.4f} N vs {ex_rows[-1, 1]:.4f} N")
-    assert diff.max() < 5e-3                   # measured 1.9e-3
+    # measured 6.9e-3: the implicit contact takes the penalty of the step start for the
+    # whole 0.05 s step, the explicit one updates it every ~1000 explicit steps (1.9e-3
+    # when both lagged a coupling step; 1.5e-3 against the implicit at 0.0125 s)
+    assert diff.max() < 1e-2
     assert im_rows[-1, 3] > 90.0               # reached the stiff end of the law (≈ 1 MPa)
     s = im_res.summary["submodels"]["forming"]
     assert s["integrator"] == "implicit"
