@@ -13,9 +13,9 @@ and may overwrite fields between steps with ``sim.registry.write(name, value)``.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
-import pickle
 import platform
 import time as _time
 from dataclasses import dataclass, field
@@ -26,13 +26,17 @@ from . import threads
 from .errors import RunError, SceneError, WcmError
 from .mesh import Mesh
 from .meshbuild import check_regions, mesh_from_scene
-from .output import HistoryWriter, ProbeSet, VtkWriter, write_json
+from .output import HistoryWriter, ProbeSet, VtkWriter
+from .output.folder import prepare_output_dir
 from .output.plots import write_plots
+from .output.summary import SummaryWriter
 from .output.units import history_units
 from .plugins import coupling_schemes, load_plugins
 from .registry import FieldRegistry
+from .run_control import RunControl, _read_checkpoint
 from .scene import active_submodels, load_scene
 from .scheme import CouplingScheme, Sequential  # noqa: F401  (public here too)
+from .sizes import check_mesh_size, check_scene_size
 
 
 def declare_core_fields(registry, mesh, fiber_volume_content=0.5, gravity=None):
@@ -117,6 +121,7 @@ class RunResult:
     mesh: object = field(default=None, repr=False)
 
 
+@functools.lru_cache(maxsize=1)
 def _versions():
     import importlib.metadata as md
 
@@ -129,7 +134,7 @@ def _versions():
     return v
 
 
-class Simulation:
+class Simulation(RunControl):
     """A scene built and ready to step.
 
     Parameters
@@ -146,11 +151,18 @@ class Simulation:
         A mesh built in Python (:func:`~wcm_core.mesh.stack_mesh`, :class:`~wcm_core.Mesh`
         with its own node/element/face sets). The scene then has no ``[mesh]`` section:
         the mesh comes from one place only, and a scene with both is refused.
+    overwrite : bool
+        ``out_dir`` holds another run: remove its files first (True) or refuse (False,
+        ``wcm run`` without ``--overwrite``). Never a mix of two runs.
 
     Raises
     ------
     SceneError
-        Bad input, naming the key; nothing is written in that case.
+        Bad input, naming the key; nothing is written in that case. A scene too large
+        for ``time.max_steps`` or the machine's memory is refused before any allocation
+        (:class:`~wcm_core.errors.SizeError`, :mod:`wcm_core.sizes`).
+    OutputError
+        ``out_dir`` cannot be created, or holds another run and not ``overwrite``.
 
     Examples
     --------
@@ -162,14 +174,18 @@ class Simulation:
     0.9
     """
 
-    def __init__(self, scene, out_dir=None, progress=False, restart=None, mesh=None):
+    def __init__(self, scene, out_dir=None, progress=False, restart=None, mesh=None,
+                 overwrite=True):
         load_plugins()
         self.wall0 = _time.perf_counter()
         self.scene = load_scene(scene, external_mesh=mesh is not None)
+        self.size = check_scene_size(self.scene)      # before the mesh is allocated
         self.mesh = mesh_from_scene(self.scene) if mesh is None else _checked_mesh(mesh)
+        self.size = check_mesh_size(self.scene, self.mesh)
         check_regions(self.scene, self.mesh)
         th = self.scene["threads"]
         threads.configure(th["count"] or None, th["blas"] or None)
+        state = None if restart is None else _read_checkpoint(restart)
         classes = active_submodels(self.scene)
         self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
         problems = [p for m in self.submodels for p in m.check_scene(self.mesh)]
@@ -200,14 +216,18 @@ class Simulation:
         self.diagnostic = None
         self._tol = 1e-9 * self.time["step"]
         self._vtk = None
+        self._stop = None
+        self.checkpoint_path = None
         if out_dir is not None:
-            os.makedirs(out_dir, exist_ok=True)
+            prepare_output_dir(out_dir, overwrite)
             if self.scene["output"]["vtu"]:
                 self._vtk = VtkWriter(out_dir, self.mesh, self.scene["output"]["vtu_interval"])
         self.history = HistoryWriter(None if out_dir is None else
                                      os.path.join(out_dir, "history.csv"))
-        if restart is not None:
-            self._restart(restart)
+        self._summary = SummaryWriter(None if out_dir is None else
+                                      os.path.join(out_dir, "summary.json"), self.summary)
+        if state is not None:
+            self._restart(restart, state)
         self._bar = None
         if progress:
             from tqdm import tqdm
@@ -216,6 +236,7 @@ class Simulation:
                              bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
                                         "[{elapsed}<{remaining}]")
         self._record()
+        self._summary.write(force=True)         # "running" from the first step on
 
     def submodel(self, name):
         """The active submodel switched on by the scene section ``name``.
@@ -282,6 +303,7 @@ class Simulation:
             self.t = self.time["end"]
         self.n_steps += 1
         self._record()
+        self._summary.write()
         if self._bar is not None:
             self._bar.update(dt)
         return dt
@@ -328,6 +350,8 @@ class Simulation:
             "t": self.t,
             "end_time": self.time["end"],
             "coupling_steps": self.n_steps,
+            "checkpoint": self.checkpoint_path,
+            "estimate": self.size,
             "wall_time_s": _time.perf_counter() - self.wall0,
             "active_submodels": [m.section for m in self.submodels],
             "coupling_scheme": self.scene["coupling"]["scheme"],
@@ -338,7 +362,8 @@ class Simulation:
                      "regions": self.mesh.regions()},
             "submodels": {m.section: m.summary() for m in self.submodels},
             "coupling": self._coupling_summary(),
-            "warnings": list(getattr(self.scheme, "regime_warnings", None) or []),
+            "warnings": [*self.scene.warnings,
+                         *(getattr(self.scheme, "regime_warnings", None) or [])],
             "units": self.history_units(),
             "versions": _versions(),
             "threads": threads.report(),
@@ -357,8 +382,7 @@ class Simulation:
         return history_units(self.history.columns, self.submodels, self.scheme)
 
     def _write_summary(self):
-        if self.out_dir is not None:
-            write_json(os.path.join(self.out_dir, "summary.json"), self.summary())
+        self._summary.write(force=True)
 
     def close(self):
         self.history.close()
@@ -373,48 +397,26 @@ class Simulation:
             self.status = "completed" if self.done else "stopped"
         self._write_summary()
         self.close()
+        history = self.history.arrays()     # read back from history.csv once
         if self.out_dir is not None and self.scene["output"]["plots"]:
-            write_plots(self.out_dir, self.history.arrays(), self.probes.probes,
+            write_plots(self.out_dir, history, self.probes.probes,
                         self.scene["scene"]["name"], self.history_units())
-        return RunResult(self.history.arrays(), {p.name: p.arrays() for p in self.probes.probes},
+        return RunResult(history, {p.name: p.arrays() for p in self.probes.probes},
                          {k: np.array(v) for k, v in self.registry.values().items()},
                          self.summary(), self.out_dir, self.mesh)
 
-    # -- checkpoints ---------------------------------------------------------------------
-    def checkpoint(self, path):
-        """Write everything needed to continue this run later (pickle, atomic).
-
-        Continue with ``Simulation(scene, restart=path)``; the continued run gives the
-        same numbers as an uninterrupted one.
-        """
-        state = {"t": self.t, "n_steps": self.n_steps,
-                 "submodels": {m.section: m.snapshot() for m in self.submodels},
-                 "scheme": self.scheme.snapshot(), "registry": self.registry.snapshot(),
-                 "probes_done": [sorted(p._done) for p in self.probes.probes]}
-        tmp = f"{path}.tmp"
-        with open(tmp, "wb") as fh:
-            pickle.dump(state, fh)
-        os.replace(tmp, path)
-
-    def _restart(self, path):
-        with open(path, "rb") as fh:
-            state = pickle.load(fh)
-        names = {m.section for m in self.submodels}
-        if set(state["submodels"]) != names:
-            raise SceneError([("", f"checkpoint '{path}' holds submodels "
-                                   f"{sorted(state['submodels'])}, the scene has {sorted(names)}")])
-        self.registry.restore(state["registry"])
-        for m in self.submodels:
-            m.restore(state["submodels"][m.section])
-        self.scheme.restore(state["scheme"])
-        for p, done in zip(self.probes.probes, state["probes_done"]):
-            p._done = set(done)
-        self.t, self.n_steps = state["t"], state["n_steps"]
-
     def run(self):
-        """Step to the end time and :meth:`finish`."""
-        while not self.done:
-            self.step()
+        """Step to the end time and :meth:`finish`; :meth:`request_stop` (or Ctrl-C)
+        ends it early with status ``"interrupted"``."""
+        try:
+            while not self.done and self._stop is None:
+                self.step()
+        except KeyboardInterrupt:      # inside a step: the state is not whole, no checkpoint
+            if self.status == "running":
+                self.interrupt("KeyboardInterrupt", checkpoint=False)
+            raise
+        if self._stop is not None and self.status == "running":
+            return self.interrupt(self._stop)
         return self.finish()
 
 
