@@ -17,30 +17,20 @@ value p0 = σ/2 (the Mandel–Cryer effect) before it decays.
 
 import numpy as np
 import pytest
-from scipy.optimize import brentq
 
 from wcm_core import Simulation
+from wcm_core.study_exact import mandel_pressure, mandel_roots
 
 A, B, LY, E, K, MU, SIG = 1.0, 1.0, 0.1, 1.0, 1e-6, 1e-7, 2e-3
 P0 = SIG / 2
 CV = K / MU * E          # ν = 0: the oedometric modulus is E
-
-
-def _roots(n=200, ratio=2.0):
-    """The first n positive roots of sin α − ratio α cos α (tan α = ratio α)."""
-    f = lambda a: np.sin(a) - ratio * a * np.cos(a)  # noqa: E731
-    return np.array([brentq(f, 1e-6 if k == 1 else (k - 1) * np.pi, (k - 0.5) * np.pi)
-                     for k in range(1, n + 1)])
-
-
+_roots = mandel_roots    # the first n roots of tan α = ratio α (ratio 2 for ν = 0)
 ALPHA = _roots()
 
 
 def exact(x, t, alpha=ALPHA):
-    w = np.sin(alpha) / (alpha - np.sin(alpha) * np.cos(alpha))
-    terms = (np.cos(np.outer(alpha, x) / A) - np.cos(alpha)[:, None]) \
-        * np.exp(-alpha[:, None] ** 2 * CV * t / A ** 2)
-    return 2 * SIG * A * 1.5 / (3 * A) * (w[:, None] * terms).sum(axis=0)
+    """The series of wcm_core.study_exact (also the `wcm study` reference "mandel")."""
+    return mandel_pressure(x, t, A, CV, SIG, 0.0, alpha)
 
 
 def mandel(dt=0.005, stabilisation=1.0, nx=20, nz=10):

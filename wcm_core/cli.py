@@ -7,7 +7,7 @@ import os
 import sys
 import warnings
 
-from .errors import RunError, WcmError
+from .errors import RunError, SceneError, WcmError
 
 
 def _parser():
@@ -94,6 +94,8 @@ def _study(args, scene):
                         target=args.target, workers=args.workers, reference=args.reference,
                         norm=args.norm, fields=args.fields, quick=args.quick,
                         progress=not args.quiet)
+    except SceneError:
+        raise                   # names the scene key (study.reference) itself
     except ValueError as exc:
         raise RunError(f"wcm study: {exc}") from None
     n_ok = sum(r["status"] == "converged" for r in res["rows"])

@@ -164,13 +164,17 @@ CORE_SECTIONS = {
     "coupling": Named(coupling_schemes, "none", "Coupling scheme and its parameters: "
                       "\"none\", \"weak\", \"strong\", ...", key="scheme"),
     "study": Section({
-        "reference": Choice(("fine", "terzaghi"), "fine",
+        "reference": Choice(("fine", "terzaghi", "mandel", "squeeze"), "fine",
                             "Reference of `wcm study`: \"terzaghi\" (the exact series of the "
                             "scene's column: H from the plies, p0 = top force / area, M from "
-                            "the linear-elastic material, c_v = K1 M / μ) or \"fine\" (a fine "
-                            "monolithic run the study makes)."),
+                            "the linear-elastic material, c_v = K1 M / μ), \"mandel\" "
+                            "(Mandel's plate: quarter model drained at \"right\", a top "
+                            "plate with a step force), \"squeeze\" (the blocked strip "
+                            "between closing plates, drained at \"right\") or \"fine\" (a "
+                            "fine monolithic run the study makes); docs/coupling.md."),
         "times": Vector(None, None, "Probe times of the study's error; absent: T_v = 0.05, "
-                        "0.2, 0.5 (terzaghi) or the end time.", "s", item=Float(gt=0)),
+                        "0.2, 0.5 (terzaghi), c t/a² = 0.1, 0.3, 0.5 (mandel), t_end/2 and t_end "
+                        "(squeeze) or the end time.", "s", item=Float(gt=0)),
     }, "Work–precision study (`wcm study`); absent: a fine reference at the end time.",
         optional=True),
     "output": Section({

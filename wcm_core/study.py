@@ -124,7 +124,8 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
     """
     import time as _time
 
-    from .study_error import default_times, error_fine, error_terzaghi, terzaghi_parameters
+    from .study_error import error_fine
+    from .study_exact import exact_reference
     from .study_report import cheapest, observed_orders, write_csv, write_markdown, write_plot
     from .study_runs import expand_schemes
 
@@ -135,17 +136,20 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
     named = (scene.get("study") or {}).get("reference", "fine")
     if reference == "exact" and named == "fine":
         raise ValueError("--reference exact: the scene names no exact reference "
-                         "(set [study] reference = \"terzaghi\")")
+                         "(set [study] reference = \"terzaghi\", \"mandel\" or \"squeeze\")")
     ref = "fine" if reference == "fine" else named
-    par = terzaghi_parameters(scene) if ref == "terzaghi" else None
-    fields = fields or (["pressure"] if ref != "fine" else ["pressure", "displacement"])
+    exact = exact_reference(scene, ref, fields) if ref != "fine" else None
+    fields = exact["fields"] if exact else (fields or ["pressure", "displacement"])
     schemes = expand_schemes(schemes or (("weak", "strong-iqn-ils") if quick
                                          else DEFAULT_SCHEMES))
     integrators = integrators or [scene["forming"]["integrator"]]
     dt0 = scene["time"]["step"]
     steps = sorted(steps or [dt0 * f for f in (step_factors or (1.0, 0.5))], reverse=True)
     refine = sorted(int(r) for r in refine)
-    times = default_times(scene, ref)
+    end = scene["time"]["end"]
+    given_times = (scene.get("study") or {}).get("times")
+    times = (sorted(t for t in given_times if t <= end * (1 + 1e-9)) if given_times
+             else exact["times"] if exact else [end])
     tasks = [{"scheme": s, "integrator": i, "step": dt, "refinement": r}
              for s in schemes for i in integrators for dt in steps for r in refine]
     fine_levels = []
@@ -165,7 +169,7 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
         t.setdefault("role", "study")
     os.makedirs(out_dir, exist_ok=True)
     t0 = _time.perf_counter()
-    rows = _execute(tasks, workers, progress, par, fields, norm)
+    rows = _execute(tasks, workers, progress, exact, fields, norm)
     if ref == "fine":
         fine = next(r for r in rows if r["role"] == "reference")
         if fine["status"] != "converged":  # the finest available scheme instead
@@ -185,7 +189,7 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
         fine_info = {"text": None}
         for r in rows:
             if r["status"] == "converged":
-                r["error"] = error_terzaghi(r, par, fields, norm)
+                r["error"] = exact["error"](r, fields, norm)
     study_rows = [r for r in rows if r["role"] == "study"]
     orders = observed_orders(study_rows)
     paths = {"csv": write_csv(os.path.join(out_dir, "study.csv"), study_rows),
@@ -195,12 +199,10 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
                                 ("scheme", "integrator", "axis", "step", "refinement", "from",
                                  "to", "order"))
     measure = (f"{norm} norm over the nodes of "
-               + (" and ".join(f"{f} / p0" if f == "pressure" and par else
+               + (" and ".join(f"{f} / {exact['scale']}" if f == "pressure" and exact else
                                f"{f} (relative)" for f in fields))
                + ", largest over the probe times")
-    ref_text = ("Terzaghi's series (H = {H:g} mm, p0 = {p0:g} MPa, M = {M:g} MPa, "
-                "c_v = {cv:g} mm²/s)".format(**par) if par else
-                "fine run (see below)")
+    ref_text = exact["text"] if exact else "fine run (see below)"
     info = {"scene": scene["scene"]["name"], "measure": measure, "reference": ref_text,
             "times": times, "n_runs": len(rows), "workers": workers,
             "wall_s": _time.perf_counter() - t0, "target": target, "fine": fine_info["text"]}
@@ -222,13 +224,12 @@ def _fmt_s(v):
     return f"{v:.2f} s" if math.isfinite(v) else "not run"
 
 
-def _execute(tasks, workers, progress, par, fields, norm):
-    from .study_error import error_terzaghi
+def _execute(tasks, workers, progress, exact, fields, norm):
     from .study_runs import run_task
 
     def done(k, r):
-        if par is not None and r["status"] == "converged":
-            r["error"] = error_terzaghi(r, par, fields, norm)
+        if exact is not None and r["status"] == "converged":
+            r["error"] = exact["error"](r, fields, norm)
         if progress:
             print(f"[{k:>3d}/{len(tasks)}] {_line(r)}", flush=True)
         return r

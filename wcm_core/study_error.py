@@ -7,7 +7,7 @@ Against a fine run the nodes of the run are matched to the nearest node of the f
 by their reference coordinates (exact for the structured stack meshes refined by whole
 factors). The exact Terzaghi reference measures the pressure in units of the load p0
 (the pressure error of ``benchmarks/coupling_terzaghi.py``) and the settlement relative
-to the exact one.
+to the exact one; the Mandel and squeeze references are in :mod:`wcm_core.study_exact`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-REFERENCES = ("fine", "terzaghi")
+REFERENCES = ("fine", "terzaghi", "mandel", "squeeze")
 
 
 def _norm(a, norm):
@@ -65,26 +65,13 @@ def terzaghi_parameters(scene):
     return {"H": H, "p0": p0, "M": M, "cv": cv}
 
 
-def default_times(scene, reference):
-    """Probe times: ``study.times``, else T_v = 0.05, 0.2, 0.5 (Terzaghi) or the end time."""
-    study = scene.get("study") or {}
-    end = scene["time"]["end"]
-    if study.get("times"):
-        return sorted(t for t in study["times"] if t <= end * (1 + 1e-9))
-    if reference == "terzaghi":
-        par = terzaghi_parameters(scene)
-        ts = [tv * par["H"] ** 2 / par["cv"] for tv in (0.05, 0.2, 0.5)]
-        return [t for t in ts if t <= end * (1 + 1e-9)] or [end]
-    return [end]
-
-
 def error_terzaghi(row, par, fields, norm):
     """Error of a run against Terzaghi's series (pressure / p0, settlement / exact)."""
     z = row["points"][:, 2]
     zeta = (z.max() - z) / par["H"]
     errs = []
     for smp in row["samples"]:
-        tv = par["cv"] * smp["t"] / par["H"] ** 2
+        tv = par["cv"] * smp.get("t_run", smp["t"]) / par["H"] ** 2
         if "pressure" in fields:
             errs.append(_norm(smp["p"] / par["p0"] - terzaghi_series(zeta, tv), norm))
         if "displacement" in fields:

@@ -155,7 +155,8 @@ def run_task(task):
                 u = np.asarray(sim.registry.read("displacement"), dtype=float).copy()
                 if not (np.all(np.isfinite(p)) and np.all(np.isfinite(u))):
                     raise RunError(f"non-finite pressure or displacement at t = {sim.t:g} s")
-                row["samples"].append({"t": times.pop(0), "p": p, "u": u})
+                # "t" the probe time (matches the fine run's), "t_run" when it was taken
+                row["samples"].append({"t": times.pop(0), "t_run": sim.t, "p": p, "u": u})
         res = sim.finish()
         row["status"] = "converged" if res.summary["status"] == "completed" else "diverged"
         c = res.summary.get("coupling") or {}
