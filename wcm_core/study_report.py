@@ -74,12 +74,23 @@ def write_plot(path, rows, title):
     for r in rows:
         if r.get("role", "study") == "study" and _ok(r):
             groups.setdefault(f"{r['scheme']} ({r['integrator']})", []).append(r)
-    for i, (name, rs) in enumerate(sorted(groups.items())):
+    from matplotlib.ticker import FuncFormatter, LogLocator
+
+    from .study_runs import ALL_SCHEMES
+
+    for name, rs in sorted(groups.items()):
         # along the resolution (coarse to fine), not the measured time: timing noise of
         # parallel runs would make the line zigzag; CPU time is the less noisy measure
         rs = sorted(rs, key=lambda r: (-r["step"], r["refinement"]))
-        ax.loglog([r["cpu_s"] for r in rs], [r["error"] for r in rs], "o-", color=f"C{i}",
+        # one colour per scheme in every study plot; the explicit integrator dashed
+        c = ALL_SCHEMES.index(rs[0]["scheme"]) if rs[0]["scheme"] in ALL_SCHEMES else 9
+        ax.loglog([r["cpu_s"] for r in rs], [r["error"] for r in rs],
+                  "o-" if rs[0]["integrator"] == "implicit" else "s--", color=f"C{c}",
                   label=name)
+    for axis in (ax.xaxis, ax.yaxis):   # labels at 1, 2, 5 of each decade (readable on
+        axis.set_major_formatter(FuncFormatter(_tick))      # short and long ranges alike)
+        axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+        axis.set_minor_formatter(FuncFormatter(_tick))
     ax.set_xlabel("CPU time per run [s]")
     ax.set_ylabel("error [1] (relative, see study.md)")
     ax.grid(alpha=0.3, which="both")
@@ -89,6 +100,10 @@ def write_plot(path, rows, title):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def _tick(v, _pos=None):
+    return f"{v:g}"
 
 
 def _fmt(v, spec=".3g"):
