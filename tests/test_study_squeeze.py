@@ -1,13 +1,14 @@
 """`wcm study` against the squeeze strip's exact profile (``[study] reference = "squeeze"``).
 
 A coarse copy of examples/squeeze.toml (10 elements along the strip, end 0.4 s, probes at
-0.2 and 0.4 s): monolithic and strong IQN-ILS + fixed stress at Δt = 0.1 and 0.05 s.
-The plates' motion is prescribed, so the exact profile p = μ v (L² − x²)/(2 K(φ) h) holds
-from the first instant on; the discrete pressure starts from zero and reaches it through
-a start-up transient that backward Euler damps by a factor ≈ 1 + λΔt per step (λ ≈ 60–80
-/s), so the error at a fixed early time falls faster than first order (measured monolithic
-0.0183 → 0.00094 at t = 0.2 s: order 4.3), down to the floor set by the Newton tolerance
-(≈ 5e-4 to 1e-3 of the peak pressure with the scene's tolerances, 1e-5 with rtol 1e-10).
+0.2 and 0.4 s, contact penalty 1000): monolithic and strong IQN-ILS + fixed stress at
+Δt = 0.1 and 0.05 s. The plates' motion is prescribed, so the exact profile
+p = μ v (L² − x²)/(2 K(φ) h) holds from the first instant on; the discrete pressure starts
+from zero and reaches it through a start-up transient that backward Euler damps by a
+factor ≈ 1 + λΔt per step (λ ≈ 60–80 /s), so the error at t = 0.2 s falls faster than
+first order until the space error of the 10 elements (≈ 1.2e-3 of the peak, second order
+in the element size) is reached: measured monolithic 4.71e-3 → 1.29e-3 (order 1.87),
+strong 4.59e-3 → 1.08e-3 (order 2.09).
 """
 
 import csv
@@ -69,10 +70,10 @@ def test_squeeze_study_converges_with_the_step(study):
     for scheme in ("monolithic", "strong-iqn-ils+fs"):
         e = {float(r["step"]): float(r["error"]) for r in rows if r["scheme"] == scheme}
         print(scheme, e)
-        assert e[0.05] < e[0.1] < 0.06          # measured monolithic 0.0183 → 0.00094
-        assert e[0.05] < 3e-3
+        assert e[0.05] < e[0.1] < 0.015         # measured 4.7e-3 → 1.3e-3 (monolithic)
+        assert e[0.05] < 4e-3
     for o in orders:                            # faster than first order (the transient)
-        assert float(o["order"]) > 2.0, o       # measured 4.3
+        assert 1.5 < float(o["order"]) < 2.6, o   # measured 1.87 and 2.09
     md = open(os.path.join(out, "study.md")).read()
     assert "pressure / p_exact(0, t)" in md and "squeeze strip" in md
 
