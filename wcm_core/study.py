@@ -110,8 +110,10 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
     workers : int
         Worker processes (1: in this process).
     reference : {"exact", "fine", None}
-        ``exact``: the scene's ``study.reference``; ``fine``: a fine run made by the study;
-        None: the scene's choice (default fine).
+        ``exact``: the scene's ``study.reference`` (``terzaghi``, ``mandel``, ``squeeze``:
+        :func:`wcm_core.study_exact.exact_reference`, a ``SceneError`` on
+        ``study.reference`` when the scene is not that set-up); ``fine``: a fine run made
+        by the study; None: the scene's choice (default fine).
     norm : {"max", "l2"}
     fields : list of str, optional
         ``pressure`` and/or ``displacement`` (default pressure for an exact reference,
