@@ -38,7 +38,8 @@ def _study_parser(sub):
     s.add_argument("scene", help="scene TOML file")
     s.add_argument("--out", help="output directory (default: out/<scene name>/study)")
     s.add_argument("--schemes", nargs="+",
-                   help="weak, strong-{constant,aitken,iqn-ils}[+fs], monolithic, or all "
+                   help="weak, strong-{constant,aitken,iqn-ils}[+fs], monolithic, "
+                        "monolithic-bdf2, or all "
                         "(default: weak strong-iqn-ils strong-iqn-ils+fs monolithic)")
     s.add_argument("--integrators", nargs="+", choices=("explicit", "implicit"),
                    help="forming integrators (default: the scene's)")

@@ -9,7 +9,8 @@ Nothing here imports the physics packages at module level: the scene is run thro
 the plugin registry.
 
 Scheme labels: ``weak``, ``strong-constant``, ``strong-aitken``, ``strong-iqn-ils``, each
-strong one with ``+fs`` for the fixed-stress split (factor 1), and ``monolithic``.
+strong one with ``+fs`` for the fixed-stress split (factor 1), ``monolithic`` (backward
+Euler) and ``monolithic-bdf2`` (``coupling.time_scheme = "bdf2"``).
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import numpy as np
 
 ACCELERATORS = ("constant", "aitken", "iqn-ils")
 ALL_SCHEMES = ("weak",) + tuple(f"strong-{a}{fs}" for a in ACCELERATORS
-                                for fs in ("", "+fs")) + ("monolithic",)
+                                for fs in ("", "+fs")) + ("monolithic", "monolithic-bdf2")
 # Keys a scheme table of the source scene may share with the varied one.
 _SHARED = {"weak": (), "strong": ("pressure_stabilisation", "immersed", "on_divergence",
                                   "step"),
@@ -52,6 +53,8 @@ def coupling_for(label, base):
     if "pressure_stabilisation" in base and "pressure_stabilisation" not in keep:
         keep["pressure_stabilisation"] = base["pressure_stabilisation"]
     if kind == "monolithic":
+        if label.endswith("-bdf2"):
+            keep["time_scheme"] = "bdf2"
         return {"scheme": "monolithic", **keep}
     acc = label[len("strong-"):]
     fs = acc.endswith("+fs")
@@ -107,11 +110,11 @@ def variant(scene, label, integrator, step, refine, fine=False):
     s["coupling"] = coupling_for(label, s["coupling"])
     if "forming" in s:
         s["forming"]["integrator"] = integrator
-    if label == "monolithic" and integrator != "implicit":
+    if label.startswith("monolithic") and integrator != "implicit":
         raise ValueError('monolithic needs forming.integrator = "implicit" (the coupled u–p '
                          'Newton has no explicit form)')
     if fine:  # the reference run: tolerances two decades below the defaults
-        if label == "monolithic":
+        if label.startswith("monolithic"):
             s["coupling"].setdefault("newton", {})["rtol"] = 1e-10
         else:
             s["coupling"]["subiterations"]["rtol"] = 1e-8
