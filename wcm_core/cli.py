@@ -13,7 +13,7 @@ import signal
 import sys
 import warnings
 
-from .errors import OutputError, RunError, WcmError
+from .errors import OutputError, RunError, SceneError, WcmError
 
 #: exit codes of every subcommand (``wcm run --help`` lists them)
 EXIT_DONE, EXIT_REFUSED, EXIT_FAILED, EXIT_INTERRUPTED, EXIT_USAGE = 0, 1, 2, 3, 64
@@ -72,7 +72,8 @@ def _study_parser(sub):
     s.add_argument("scene", help="scene TOML file")
     s.add_argument("--out", help="output directory (default: out/<scene name>/study)")
     s.add_argument("--schemes", nargs="+",
-                   help="weak, strong-{constant,aitken,iqn-ils}[+fs], monolithic, or all "
+                   help="weak, strong-{constant,aitken,iqn-ils}[+fs], monolithic, "
+                        "monolithic-bdf2, or all "
                         "(default: weak strong-iqn-ils strong-iqn-ils+fs monolithic)")
     s.add_argument("--integrators", nargs="+", choices=("explicit", "implicit"),
                    help="forming integrators (default: the scene's)")
@@ -128,6 +129,8 @@ def _study(args, scene):
                         target=args.target, workers=args.workers, reference=args.reference,
                         norm=args.norm, fields=args.fields, quick=args.quick,
                         progress=not args.quiet)
+    except SceneError:
+        raise                   # names the scene key (study.reference) itself
     except ValueError as exc:
         raise RunError(f"wcm study: {exc}") from None
     n_ok = sum(r["status"] == "converged" for r in res["rows"])
