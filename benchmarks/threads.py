@@ -96,7 +96,9 @@ def header():
           f"{'auto ms':>10} {'auto/1':>7} {'load':>6}")
 
 
-def part_launch(args):
+def empty_region():
+    """A compiled, already-called empty prange region over 64 items and its array: the
+    launch cost alone (numba imported here, after the environment is set)."""
     import numba
     import numpy as np
 
@@ -107,6 +109,11 @@ def part_launch(args):
 
     a = np.zeros(64)
     empty(a)
+    return empty, a
+
+
+def part_launch(args):
+    empty, a = empty_region()
     print("\nlaunch: an empty prange region (64 items) per call")
     header()
     row("empty prange", 64, lambda: empty(a), args.repeat, 200)
@@ -124,15 +131,8 @@ def launch_child():
     """Per-launch wall time of an empty region with ~5 µs of Python between launches,
     on 1 and on 2 threads; prints a JSON line."""
     import numba
-    import numpy as np
 
-    @numba.njit(parallel=True)
-    def empty(a):
-        for i in numba.prange(a.size):
-            a[i] += 1.0
-
-    a = np.zeros(64)
-    empty(a)
+    empty, a = empty_region()
     out = {"layer": numba.threading_layer()}
     for n in (1, 2):
         numba.set_num_threads(n)

@@ -6,6 +6,7 @@ import os
 import time
 
 import pytest
+from scene_text import write_scene
 
 from wcm_core import SceneError, Simulation, load_scene
 from wcm_core.cli import EXIT_CODES, main
@@ -40,9 +41,7 @@ def one_line(capsys, *needles):
 
 
 def write(tmp_path, text, name="s.toml"):
-    f = tmp_path / name
-    f.write_bytes(text if isinstance(text, bytes) else text.encode())
-    return str(f)
+    return write_scene(tmp_path, text, name)
 
 
 @pytest.mark.parametrize("command", ["run", "validate"])

@@ -11,29 +11,22 @@ import csv
 import os
 
 import pytest
+from scene_text import example_variant, write_scene
 
 from wcm_core.cli import main
 from wcm_core.errors import SceneError
 from wcm_core.scene import load_scene
 from wcm_core.study import run_study
 
-HERE = os.path.dirname(__file__)
-
 
 def coarse_text(**replace):
-    text = open(os.path.join(HERE, "..", "examples", "mandel.toml")).read()
-    for a, b in {"end = 0.05": "end = 0.03", "elements = [20, 1]": "elements = [10, 1]",
-                 "count = 10, thickness = 0.1": "count = 5, thickness = 0.2",
-                 **replace}.items():
-        assert a in text, a
-        text = text.replace(a, b)
-    return text
+    return example_variant("mandel.toml", {
+        "end = 0.05": "end = 0.03", "elements = [20, 1]": "elements = [10, 1]",
+        "count = 10, thickness = 0.1": "count = 5, thickness = 0.2", **replace})
 
 
 def write(tmp, text, name="mandel_coarse.toml"):
-    path = tmp / name
-    path.write_text(text)
-    return str(path)
+    return write_scene(tmp, text, name)
 
 
 @pytest.fixture(scope="module")

@@ -16,6 +16,7 @@ import os
 
 import numpy as np
 import pytest
+from scene_text import example_variant, write_scene
 
 from wcm_core.cli import main
 from wcm_core.errors import SceneError
@@ -28,19 +29,13 @@ HERE = os.path.dirname(__file__)
 
 
 def coarse_text(**replace):
-    text = open(os.path.join(HERE, "..", "examples", "squeeze.toml")).read()
-    for a, b in {"end = 2.0": "end = 0.4", "elements = [50, 1]": "elements = [10, 1]",
-                 'reference = "squeeze"': 'reference = "squeeze"\ntimes = [0.2, 0.4]',
-                 **replace}.items():
-        assert a in text, a
-        text = text.replace(a, b)
-    return text
+    return example_variant("squeeze.toml", {
+        "end = 2.0": "end = 0.4", "elements = [50, 1]": "elements = [10, 1]",
+        'reference = "squeeze"': 'reference = "squeeze"\ntimes = [0.2, 0.4]', **replace})
 
 
 def write(tmp, text, name="squeeze_coarse.toml"):
-    path = tmp / name
-    path.write_text(text)
-    return str(path)
+    return write_scene(tmp, text, name)
 
 
 def test_the_formula_matches_the_reference_data():
