@@ -10,13 +10,13 @@ One place for what forming, flow and coupling each solved on their own before:
   nothing holds must not make the factorisation singular);
 - :func:`static_pivot_solve`: SuperLU with static diagonal pivots, for coupled systems
   whose diagonal blocks are both positive, with partial pivoting as fallback;
-- :class:`LinearSolver`: direct up to a size, AMG-preconditioned CG/GMRES above.
+- :class:`ReusedAMG`: CG/GMRES preconditioned by a smoothed-aggregation hierarchy that
+  is reused across matrices of one shape until the iterations grow (the rebuild rule).
 
 >>> import numpy as np, scipy.sparse as sp
->>> K = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(50, 50), format="csr")
->>> b = np.ones(50)
->>> x = LinearSolver("amg", 10, 1e-10).solve(K, b)
->>> bool(np.linalg.norm(K @ x - b) < 1e-8)
+>>> K = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(500, 500), format="csr")
+>>> x, its = ReusedAMG(1e-10).solve(K, np.ones(500))
+>>> bool(np.linalg.norm(K @ x - 1.0) < 1e-8 * np.sqrt(500))
 True
 """
 
@@ -122,88 +122,174 @@ def static_pivot_solve(J, rhs, shift=1e-13):
     return spla.splu(J).solve(rhs)
 
 
-class LinearSolver:
-    """Newton corrections: SuperLU up to a size, AMG-preconditioned CG/GMRES above.
+#: pyamg smoothers by name: symmetric sweeps keep the V-cycle symmetric (CG needs it)
+SMOOTHERS = {
+    "gauss_seidel": (("gauss_seidel", {"sweep": "symmetric"}),) * 2,
+    "gauss_seidel_fb": (("gauss_seidel", {"sweep": "forward"}),
+                        ("gauss_seidel", {"sweep": "backward"})),
+    "jacobi": (("jacobi", {"omega": 0.6, "iterations": 2}),) * 2,
+}
+
+
+class ReusedAMG:
+    """CG (GMRES for a non-symmetric matrix) preconditioned by a reused pyamg hierarchy.
+
+    Reuse rule (the one of the flow's pressure solver): the hierarchy built for one
+    matrix preconditions the next ones of the same shape and symmetry (the fine-level
+    matrix and its smoothers swapped, the coarse levels kept) until a solve needs more
+    than ``rebuild_factor`` times the iterations of the first solve after the last
+    build, or fails; then it is rebuilt (a failed solve is retried on the new one). A
+    solve that fails on a fresh hierarchy raises a RunError.
 
     Parameters
     ----------
-    kind : {"auto", "direct", "amg"}
-        "auto" solves directly up to ``direct_max_dofs`` unknowns.
-    direct_max_dofs : int
-        Crossover of "auto".
     rtol : float
-        Relative tolerance of the Krylov solve.
+        Default relative tolerance ‖b − K x‖ ≤ rtol ‖b‖.
     maxiter : int
-        Krylov iterations allowed.
+        Krylov iterations per solve.
+    rebuild_factor : float
+    strength : {"symmetric", "evolution"}
+        Strength of connection; ``theta`` the drop tolerance of "symmetric".
+    smoother : str
+        A key of :data:`SMOOTHERS`.
+    max_coarse : int
+        Coarsest level size (in near-null blocks).
+    single : bool
+        Build the hierarchy in float32 (the Krylov iteration stays in float64): the
+        V-cycle moves half the bytes.
     label, hint : str
         Who solves and what to try instead, for the error message.
 
     Attributes
     ----------
     stats : dict
-        ``solves``, ``krylov_iterations``, ``direct`` counts.
+        ``builds``, ``solves``, ``iterations`` (of the last solve), ``total_iterations``.
     """
 
-    def __init__(self, kind, direct_max_dofs, rtol, maxiter=400, label="linear solve",
-                 hint="try a direct solver"):
-        self.kind, self.direct_max, self.rtol = kind, direct_max_dofs, rtol
-        self.maxiter, self.label, self.hint = maxiter, label, hint
-        self.stats = {"solves": 0, "krylov_iterations": 0, "direct": 0}
+    def __init__(self, rtol, maxiter=400, rebuild_factor=1.5, strength="symmetric",
+                 theta=0.0, smoother="gauss_seidel", max_coarse=50, single=False,
+                 label="linear solve", hint="try a direct solver"):
+        self.rtol, self.maxiter, self.factor = rtol, maxiter, rebuild_factor
+        self.strength = (("symmetric", {"theta": theta}) if strength == "symmetric"
+                         else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 4.0}))
+        self.pre, self.post = SMOOTHERS[smoother]
+        self.max_coarse, self.label, self.hint = max_coarse, label, hint
+        self.dtype = np.float32 if single else np.float64
+        self.ml, self.key, self.base = None, None, None
+        self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0}
 
-    def solve(self, K, b, near_null=None):
-        """Solve K x = b.
+    def _build(self, K, near_null, symmetric):
+        from pyamg.relaxation.smoothing import change_smoothers
+
+        B = None if near_null is None else near_null()
+        self.ml = smoothed_aggregation(K, B=B, symmetry="hermitian" if symmetric
+                                       else "nonsymmetric", strength=self.strength,
+                                       presmoother=self.pre, postsmoother=self.post,
+                                       max_coarse=self.max_coarse)
+        if self.dtype != np.float64:
+            # built in double (pyamg's float32 tentative prolongator turned aggregates
+            # with fewer free components than modes into NaN), then cast
+            for level in self.ml.levels:
+                level.A = level.A.astype(self.dtype)
+                if hasattr(level, "P"):
+                    level.P, level.R = level.P.astype(self.dtype), level.R.astype(self.dtype)
+            change_smoothers(self.ml, self.pre, self.post)
+        self._coarse_regular()
+        self.key = (K.shape[0], symmetric)
+        self.base = None
+        self.stats["builds"] += 1
+
+    def _coarse_regular(self):
+        """Make the coarsest level solvable: an aggregate with fewer free components than
+        near-null vectors leaves zero rows and columns there (unit diagonal: their
+        prolongator columns are zero, the value does not matter); a coarse matrix that is
+        still singular gets pyamg's pseudo-inverse (it is small: max_coarse blocks)."""
+        import pyamg
+
+        last = self.ml.levels[-1]
+        d = last.A.diagonal()
+        if np.any(d == 0.0):
+            last.A = (last.A + sp.diags((d == 0.0).astype(last.A.dtype))).tocsr()
+        try:
+            spla.splu(last.A.tocsc().astype(float))
+        except RuntimeError:
+            self.ml.coarse_solver = pyamg.multilevel.coarse_grid_solver("pinv")
+
+    def _krylov(self, K, b, symmetric, rtol):
+        from . import krylov
+
+        if symmetric:
+            x, info, res = krylov.pcg(K, b, None, self.ml, rtol, self.maxiter)
+            return x, info == 0, len(res) - 1
+        count = []
+        M = spla.LinearOperator(K.shape, dtype=float, matvec=lambda r: krylov.vcycle(
+            self.ml, np.asarray(r, dtype=float).ravel()))
+        x, info = spla.gmres(K, b, M=M, rtol=rtol, restart=100,
+                             maxiter=max(1, self.maxiter // 100),
+                             callback=lambda _: count.append(1), callback_type="pr_norm")
+        return x, info == 0, len(count)
+
+    def solve(self, K, b, near_null=None, rtol=None):
+        """Solve K x = b; returns (x, Krylov iterations).
+
+        A hierarchy is rebuilt and the solve retried when the reused one does not reach
+        ten times the tolerance.
 
         Parameters
         ----------
-        K : scipy.sparse matrix
+        K : scipy.sparse.csr_matrix
         b : ndarray
         near_null : callable, optional
-            Returns the AMG near-null space; called only when the AMG path is taken.
-
-        Returns
-        -------
-        ndarray
+            Returns the near-null space (n, k); called only when a hierarchy is built.
+        rtol : float, optional
+            Tolerance of this solve (default: the solver's).
 
         Raises
         ------
         RunError
-            The Krylov solve did not reach ten times its tolerance.
+            The Krylov solve did not reach ten times its tolerance on a fresh hierarchy.
         """
-        n = K.shape[0]
-        self.stats["solves"] += 1
-        direct = self.kind == "direct" or (self.kind == "auto" and n <= self.direct_max)
-        if direct:
-            self.stats["direct"] += 1
-            return shifted_direct_solve(K, b)
+        from pyamg.relaxation.smoothing import change_smoothers
+
+
+        rtol = self.rtol if rtol is None else rtol
         K = K.tocsr()
-        # the tangent is symmetric unless friction slips on the Coulomb branch: then CG
-        # with a symmetric hierarchy, else GMRES (scipy's: pyamg's Householder GMRES ran
-        # 13x slower per iteration on 5.6k unknowns)
-        scale = float(abs(K).max())
-        symmetric = float(abs(K - K.T).max()) <= 1e-10 * scale
-        ml = smoothed_aggregation(K, B=None if near_null is None else near_null(),
-                                  symmetry="hermitian" if symmetric else "nonsymmetric")
-        res = []
-
-        def count(_):
-            res.append(1)
-
-        if symmetric:
-            x, _ = spla.cg(K, b, M=ml.aspreconditioner(), rtol=self.rtol,
-                           maxiter=self.maxiter, callback=count)
+        self.stats["solves"] += 1
+        nb = float(np.linalg.norm(b))
+        if nb == 0.0:
+            return np.zeros_like(b), 0
+        # the tangent is symmetric unless friction slips on the Coulomb branch
+        symmetric = float(abs(K - K.T).max()) <= 1e-10 * float(abs(K).max())
+        fresh = self.ml is None or self.key != (K.shape[0], symmetric)
+        if fresh:
+            self._build(K, near_null, symmetric)
         else:
-            x, _ = spla.gmres(K, b, M=ml.aspreconditioner(), rtol=self.rtol, restart=100,
-                              maxiter=max(1, self.maxiter // 100), callback=count,
-                              callback_type="pr_norm")
-        self.stats["krylov_iterations"] += len(res)
-        rel = float(np.linalg.norm(b - K @ x)) / max(float(np.linalg.norm(b)), 1e-300)
-        if not rel <= 10 * self.rtol:
+            # change_solve_matrix would reset the smoothers to a forward sweep (the
+            # V-cycle turns non-symmetric and CG stalls): swap the matrix, set them again
+            self.ml.levels[0].A = K.astype(self.dtype)
+            change_smoothers(self.ml, self.pre, self.post)
+        x, ok, its = self._krylov(K, b, symmetric, rtol)
+        ok = ok and float(np.linalg.norm(b - K @ x)) <= 10 * rtol * nb
+        spent = 0
+        if not ok and not fresh:                 # stale hierarchy: rebuild, retry once
+            spent = its
+            self._build(K, near_null, symmetric)
+            fresh = True
+            x, ok, its = self._krylov(K, b, symmetric, rtol)
+        rel = float(np.linalg.norm(b - K @ x)) / nb
+        if not rel <= 10 * rtol:     # (also when CG stopped at its round-off floor)
             raise RunError(f"{self.label}: the AMG-Krylov solve stopped at relative "
-                           f"residual {rel:.3g} after {len(res)} iterations (target "
-                           f"{self.rtol:g}); {self.hint}",
-                           {"residuals": [float(r) for r in res[-10:]]})
-        return x
+                           f"residual {rel:.3g} after {its} iterations (target {rtol:g}); "
+                           f"{self.hint}", {"iterations": its, "residual": rel})
+        if self.base is None:
+            self.base = max(its, 1)
+        elif its > self.factor * self.base:
+            self.ml = None                       # rebuild before the next solve
+        its += spent
+        self.stats["iterations"] = its
+        self.stats["total_iterations"] += its
+        return x, its
 
 
-__all__ = ["LinearSolver", "rigid_modes", "shifted_direct_solve", "smoothed_aggregation",
+__all__ = ["SMOOTHERS", "ReusedAMG", "rigid_modes", "shifted_direct_solve", "smoothed_aggregation",
            "static_pivot_solve"]

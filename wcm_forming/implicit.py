@@ -20,11 +20,12 @@ mapping from the step start (regularised stick, then the Coulomb / τ_max limit)
 with the consistent tangent (stick: k_t P; slip: k_t (lim/|t_trial|)(P − e⊗e) plus
 μ k e⊗n while the Coulomb branch is active — not symmetric).
 
-The Newton correction is solved with a sparse direct factorisation (SuperLU) up to
-``direct_max_dofs`` unknowns, else with CG (GMRES when Coulomb slip makes the tangent
-non-symmetric) preconditioned by pyamg smoothed aggregation (rigid-body modes as
-near-nullspace). A backtracking line search halves
-the step while the residual does not decrease (or an element inverts). A load step
+The Newton correction is solved by :class:`wcm_forming.linear_solver.FormingSolver`:
+sparse direct (SuperLU or PARDISO) up to ``direct_max_dofs`` unknowns, else CG (GMRES
+when Coulomb slip makes the tangent non-symmetric) preconditioned by a reused pyamg
+smoothed-aggregation hierarchy (rigid-body modes of each body as near-null space). A
+backtracking line search halves the step while the residual does not decrease (or an
+element inverts). A load step
 that does not converge is repeated with a shorter step (cut-back); steps grow again
 after easy convergence. Residual norms of every iteration are kept (``last_residuals``)
 and summarised in history.csv (``forming.newton_*``).
@@ -38,13 +39,13 @@ import numpy as np
 import scipy.sparse as sp
 
 from wcm_core.errors import RunError
-from wcm_core.linalg import LinearSolver, rigid_modes
 from wcm_core.tolerance import ScaledTolerance, roundoff_floor
 
 from . import explicit as ex
 from .explicit_contact import tool_positions
 from .histories import boundary_forces, history_value, prescribed_values
 from .implicit_contact import contact_forces, tool_blocks, tool_residual, touch
+from .linear_solver import FormingSolver, body_labels, body_rigid_modes
 from .stiffness import StiffnessPattern, element_stiffness
 
 
@@ -82,10 +83,8 @@ class QuasiStatic:
         self.presc_dofs = np.unique(3 * bc.presc_node + bc.presc_comp)
         self.free = np.ones(3 * self.nn, dtype=bool)
         self.free[self.presc_dofs] = False
-        self.solver = LinearSolver(params["solver"], params["direct_max_dofs"],
-                                   params["krylov_rtol"],
-                                   label="forming (implicit): the Newton correction",
-                                   hint="try forming.implicit.solver = \"direct\"")
+        self.solver = FormingSolver(params)
+        self.bodies = body_labels(mesh.cells, self.nn)
         self.h_next = None
         # force-controlled tools: their travel s along the normal is an unknown, with the
         # equilibrium (force of the tool on the stack)·n = F(t)
@@ -238,6 +237,12 @@ class QuasiStatic:
         self.floor = roundoff_floor(Kff, float(np.abs(x).max()), int(self.free.sum()))
         return Kff
 
+    def _near_null(self, x, nt):
+        """AMG near-null space: rigid modes of each body on the free components (and zero
+        rows for the tool travels)."""
+        B = body_rigid_modes(x, self.bodies)[self.free]
+        return np.vstack([B, np.zeros((nt, B.shape[1]))]) if nt else B
+
     def newton(self, x):
         """Newton iterations from x (and the tool travels ``self.s``); returns
         (converged, x, iterations)."""
@@ -275,8 +280,7 @@ class QuasiStatic:
                 Kus, Ksu, Kss = self.tool_blocks()
                 Kff = sp.bmat([[Kff, Kus[free]], [Ksu[:, free], Kss]], format="csr")
                 rhs = np.concatenate([rhs, -self.tool_residual()])
-            sol = self.solver.solve(Kff, rhs, lambda x=x: np.vstack(
-                [rigid_modes(x)[free], np.zeros((nt, 6))]))
+            sol = self.solver.solve(Kff, rhs, lambda x=x: self._near_null(x, nt))
             dx = np.zeros(3 * self.nn)
             dx[free] = sol[:int(free.sum())]
             dx = dx.reshape(-1, 3)
@@ -428,4 +432,6 @@ class QuasiStatic:
         s["mean_iterations"] = s["newton_iterations"] / max(s["load_steps"], 1)
         s["linear_solves"] = self.solver.stats["solves"]
         s["krylov_iterations"] = self.solver.stats["krylov_iterations"]
+        s["max_krylov_iterations"] = self.solver.stats["max_krylov_iterations"]
+        s["amg_builds"] = self.solver.stats["amg_builds"]
         return s

@@ -119,12 +119,41 @@ SCHEMA = Section({
                               ge=1),
         "line_search": Int(8, "Largest number of step halvings of the backtracking line "
                            "search.", ge=0),
-        "solver": Choice(("auto", "direct", "amg"), "auto", "Newton correction: sparse "
-                         "direct (SuperLU), AMG-preconditioned CG/GMRES (pyamg smoothed "
-                         "aggregation), or direct up to direct_max_dofs unknowns."),
-        "direct_max_dofs": Int(30000, "Largest system solved directly with solver = "
-                               "\"auto\".", ge=1),
-        "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-Krylov solve.", "1", gt=0),
+        "solver": Choice(("auto", "direct", "superlu", "pardiso", "amg"), "auto",
+                         "Newton correction: \"superlu\" (scipy's sparse LU; \"direct\" is "
+                         "its old name), \"pardiso\" (MKL PARDISO, the optional extra "
+                         "pip install wcm[pardiso]), \"amg\" (CG/GMRES preconditioned by "
+                         "pyamg smoothed aggregation, hierarchy reused), or \"auto\": "
+                         "direct up to direct_max_dofs unknowns (PARDISO when installed, "
+                         "else SuperLU), AMG above (docs/performance.md)."),
+        "direct_max_dofs": Int(None, "Largest system solved directly with solver = "
+                               "\"auto\"; default the measured crossover: 6000 unknowns "
+                               "with SuperLU, 25000 with PARDISO.", ge=1),
+        "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-Krylov solve (inexact "
+                             "Newton with looser tolerances was measured: 2-25x more "
+                             "Newton iterations on the compaction stack).", "1", gt=0),
+        "amg": Section({
+            "strength": Choice(("symmetric", "evolution"), "symmetric", "Strength of "
+                               "connection of the aggregation."),
+            "theta": Float(0.0, "Drop tolerance of the symmetric strength (0: every "
+                           "coupling is strong; measured best on thin plies).", "1", ge=0,
+                           lt=1),
+            "smoother": Choice(("gauss_seidel", "gauss_seidel_fb", "jacobi"),
+                               "gauss_seidel", "Smoother: symmetric Gauss–Seidel sweeps "
+                               "before and after, a forward sweep before and a backward "
+                               "one after, or two weighted Jacobi sweeps."),
+            "max_coarse": Int(50, "Coarsest level size, in nodes (rigid-mode blocks).",
+                              ge=1),
+            "rebuild_factor": Float(1.5, "Rebuild the hierarchy when a solve needs more "
+                                    "than this factor times the iterations of the first "
+                                    "solve after the last rebuild.", "1", gt=1),
+            "maxiter": Int(400, "Krylov iterations allowed per solve.", ge=1),
+            "precision": Choice(("single", "double"), "single", "Arithmetic of the "
+                                "hierarchy (the Krylov iteration is double): single moves "
+                                "half the bytes per V-cycle, same iteration counts "
+                                "measured."),
+        }, "AMG preconditioner of the Newton correction (solver = \"amg\" or \"auto\" "
+           "above the crossover)."),
         "step": Section({
             "initial": Float(None, "First load step (default: the coupling step).", "s",
                              gt=0),

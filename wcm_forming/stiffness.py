@@ -113,27 +113,44 @@ class StiffnessPattern:
     """Fixed sparsity of the global 3n × 3n tangent and the map from element entries.
 
     ``matrix(ke)`` sums the element tangents into a CSR matrix with the sorted, fixed
-    pattern (the pattern of a hex mesh never changes; only the values do).
+    pattern (the pattern of a hex mesh never changes; only the values do). The pattern
+    is built from the node graph (64 node pairs per element) and expanded to 3 × 3
+    blocks by index arithmetic: the row of dof 3a + i starts at 9·ptr[a] + 3·i·deg(a),
+    ptr and deg the node graph's CSR row start and row length (a unique over all 576
+    dof pairs per element took half the set-up of a 100k-element scene).
     """
 
     def __init__(self, cells, n_nodes):
-        dofs = (3 * cells[:, :, None] + np.arange(3)[None, None, :]).reshape(len(cells), 24)
-        rows = np.repeat(dofs, 24, axis=1).ravel()
-        cols = np.tile(dofs, (1, 24)).ravel()
-        n = 3 * n_nodes
-        key = rows.astype(np.int64) * n + cols
-        uniq, inverse = np.unique(key, return_inverse=True)
-        self.inverse = inverse.ravel()
-        r, c = np.divmod(uniq, n)
-        self.n = n
-        self.indptr = np.searchsorted(r, np.arange(n + 1)).astype(np.int64)
-        self.indices = c.astype(np.int64)
-        self.nnz = len(uniq)
-        # position of each node's 3 × 3 diagonal block in data (contact springs): the
-        # data are in the order of the sorted keys row·n + col
-        d = 3 * np.arange(n_nodes)[:, None, None]
-        i, j = np.arange(3)[None, :, None], np.arange(3)[None, None, :]
-        self.block = np.searchsorted(uniq, (d + i) * n + (d + j))
+        m = len(cells)
+        nn = np.int64(n_nodes)
+        rows = np.repeat(cells.astype(np.int64), 8, axis=1)            # (m, 64): node a
+        cols = np.tile(cells.astype(np.int64), (1, 8))                 # node b
+        uniq, inv = np.unique((rows * nn + cols).ravel(), return_inverse=True)
+        r, c = np.divmod(uniq, nn)
+        ptr = np.searchsorted(r, np.arange(n_nodes + 1)).astype(np.int64)
+        deg = np.diff(ptr)
+        npairs = len(uniq)
+        self.n = 3 * n_nodes
+        self.nnz = 9 * npairs
+        # element entry (e, a, i, b, j) → 9 ptr[a] + 3 i deg[a] + 3 (pair − ptr[a]) + j
+        na = rows.ravel()
+        base = (9 * ptr[na] + 3 * (inv.ravel() - ptr[na])).reshape(m, 8, 1, 8, 1)
+        step_i = (3 * deg[na]).reshape(m, 8, 1, 8, 1)
+        i3 = np.arange(3).reshape(1, 1, 3, 1, 1)
+        j3 = np.arange(3).reshape(1, 1, 1, 1, 3)
+        self.inverse = (base + i3 * step_i + j3).reshape(-1)
+        start = 9 * ptr[:-1, None] + 3 * np.arange(3)[None, :] * deg[:, None]
+        self.indptr = np.append(start.ravel(), self.nnz).astype(np.int64)
+        # columns: row (a, i) holds 3 c + j for the pairs (a, c) of node a, i = 0, 1, 2
+        expanded = (3 * c[:, None] + np.arange(3)).ravel()
+        owner = np.repeat(np.arange(n_nodes), 9 * deg)
+        t = (np.arange(self.nnz) - 9 * ptr[owner]) % (3 * deg[owner])
+        self.indices = expanded[3 * ptr[owner] + t]
+        # position of each node's 3 × 3 diagonal block in data (contact springs)
+        d = np.searchsorted(uniq, np.arange(nn) * nn + np.arange(nn)) - ptr[:-1]
+        self.block = (9 * ptr[:-1, None, None] + 3 * d[:, None, None]
+                      + 3 * np.arange(3)[None, :, None] * deg[:, None, None]
+                      + np.arange(3)[None, None, :])
 
     def data(self, ke):
         return np.bincount(self.inverse, weights=ke.ravel(), minlength=self.nnz)
