@@ -2,7 +2,8 @@
 
 Runs the scene (all of its 1 s of process, or up to ``--end`` and extrapolated linearly
 in the process time to 1 s: the load steps are alike once the stack is in contact) and
-prints wall time, Newton and Krylov iterations, AMG builds, peak resident memory and
+prints wall and CPU time (the CPU time of this process tells the cost on a shared
+machine), Newton and Krylov iterations, AMG builds, peak resident memory and
 the machine's load. BLAS single-threaded as in benchmarks/implicit_scaling.py.
 
 Usage: python benchmarks/dry_compaction_large.py [--end 0.3] [--elements 130]
@@ -50,21 +51,23 @@ def main(argv=None):
     print(f"{sim.mesh.n_elements} elements, {sim.mesh.n_nodes} nodes, "
           f"{int(it.free.sum())} unknowns; set-up {setup:.1f} s; load "
           f"{os.getloadavg()[0]:.1f}", flush=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while not sim.done:
         sim.step()
         s = it.summary()
-        print(f"  t = {sim.t:.3f} s: {time.perf_counter() - t0:8.1f} s, Newton "
+        print(f"  t = {sim.t:.3f} s: {time.perf_counter() - t0:8.1f} s wall, "
+              f"{time.process_time() - c0:8.1f} s CPU, Newton "
               f"{s['newton_iterations']}, Krylov {s['krylov_iterations']}, builds "
               f"{s['amg_builds']}, load {os.getloadavg()[0]:.1f}", flush=True)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     res = sim.finish()
     s = res.summary["submodels"]["forming"]
     mem = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     its = s["newton_iterations"]
-    print(f"process {args.end:g} s in {wall:.1f} s wall ({wall / args.end:.0f} s per s of "
-          f"process: 1 s of process ≈ {wall / args.end:.0f} s), {s['load_steps']} load steps, "
-          f"{its} Newton iterations ({wall / max(its, 1):.2f} s each), "
+    print(f"process {args.end:g} s in {wall:.1f} s wall, {cpu:.1f} s CPU (1 s of process ≈ "
+          f"{wall / args.end:.0f} s wall, {cpu / args.end:.0f} s CPU), {s['load_steps']} load "
+          f"steps, {its} Newton iterations ({wall / max(its, 1):.2f} s wall, "
+          f"{cpu / max(its, 1):.2f} s CPU each), "
           f"{s['krylov_iterations']} Krylov iterations in {s['linear_solves']} solves "
           f"(max {s['max_krylov_iterations']}), {s['amg_builds']} AMG builds, peak memory "
           f"{mem:.0f} MB, load {os.getloadavg()[0]:.1f}")
