@@ -27,10 +27,11 @@ compare within a table; the 1-minute load average is printed with every row).
    steps: time per Newton iteration, GMRES iterations, peak memory with the coupling's
    SuperLU and block-AMG GMRES.
 
-BLAS and MKL (PARDISO) run single-threaded (OPENBLAS_NUM_THREADS=1, MKL_NUM_THREADS=1
-unless set): pyamg's setup estimates
-spectral radii with BLAS vector operations, which on the loaded two-core machine took
-5x longer with two BLAS threads.
+BLAS, MKL (PARDISO) and numba run single-threaded (OPENBLAS_NUM_THREADS,
+MKL_NUM_THREADS, NUMBA_NUM_THREADS = 1 unless set): on the loaded two-core machine
+pyamg's setup (spectral radii by BLAS vector operations) took 5x longer with two BLAS
+threads, PARDISO 3x longer with two MKL threads, and a threaded element-stiffness
+launch once 30x longer; this benchmark compares the solvers, not the threading.
 
 Usage: python benchmarks/implicit_scaling.py [--sizes 16 32 64 130] [--strips 100 200 460]
        [--solvers superlu amg ...] [--direct-max 90000] [--superlu-max 30000]
@@ -48,6 +49,7 @@ import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
+os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
@@ -234,8 +236,10 @@ def main(argv=None):
 
     solvers = [s for s in args.solvers if s != "pardiso" or pardiso_available()]
     run_child(["forming", 2, "superlu"])       # compile (numba caches) outside the timings
-    print("1. implicit forming, dry compaction stack n x n x 6, one coupling step "
-          f"(OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']})", flush=True)
+    print("1. implicit forming, dry compaction stack n x n x 6, one coupling step; "
+          f"{time.strftime('%Y-%m-%d %H:%M')}, threads: BLAS "
+          f"{os.environ['OPENBLAS_NUM_THREADS']}, MKL {os.environ['MKL_NUM_THREADS']}, "
+          f"numba {os.environ['NUMBA_NUM_THREADS']}", flush=True)
     print(f"{'n':>4} {'dofs':>7} {'solver':>11} {'Newton':>6} {'s/iter':>8} {'eval':>6} "
           f"{'tangent':>7} {'solve':>7} {'Kry/sol':>7} {'Kry max':>7} {'builds':>6} "
           f"{'MB':>6} {'load':>5} {'|du|/|u|':>8}", flush=True)

@@ -6,7 +6,8 @@ Choices (``forming.implicit.solver``):
   (:func:`wcm_core.linalg.shifted_direct_solve`); MMD on AᵀA+A was measured with more fill
   on the stack tangents (docs/performance.md, "Large scenes: implicit forming");
 - ``"pardiso"``: MKL PARDISO through the optional extra ``pypardiso``
-  (``pip install wcm[pardiso]``), nested-dissection ordering, two threads;
+  (``pip install wcm[pardiso]``), nested-dissection ordering, MKL's threads
+  (``MKL_NUM_THREADS``; one was 3x faster on the loaded 2-core machine);
 - ``"amg"``: CG (GMRES when Coulomb slip makes the tangent non-symmetric) preconditioned
   by a pyamg smoothed-aggregation hierarchy with the rigid modes of each connected body
   as near-null space, reused across Newton iterations and load steps
@@ -34,7 +35,7 @@ from wcm_core.linalg import ReusedAMG, rigid_modes, shifted_direct_solve
 
 #: "auto": largest system solved directly, by direct solver (measured crossover against the
 #: reused AMG on the dry-compaction stack, benchmarks/implicit_scaling.out.txt)
-CROSSOVER = {"superlu": 6000, "pardiso": 25000}
+CROSSOVER = {"superlu": 4000, "pardiso": 6000}
 
 #: the [forming.implicit.amg] defaults (tests and the doctest build a solver without a scene)
 AMG_DEFAULTS = {"strength": "symmetric", "theta": 0.0, "smoother": "gauss_seidel",
@@ -159,7 +160,7 @@ class FormingSolver:
         n = K.shape[0]
         if not self.uses_amg(n):
             self.stats["direct"] += 1
-            if self.kind == "pardiso" or (self.kind == "auto" and self.direct_kind == "pardiso"):
+            if self.direct_kind == "pardiso":
                 return pardiso_solve(K, b)
             return shifted_direct_solve(K, b)
         x, its = self.amg.solve(K, b, near_null, rtol=rtol)

@@ -127,8 +127,8 @@ SCHEMA = Section({
                          "direct up to direct_max_dofs unknowns (PARDISO when installed, "
                          "else SuperLU), AMG above (docs/performance.md)."),
         "direct_max_dofs": Int(None, "Largest system solved directly with solver = "
-                               "\"auto\"; default the measured crossover: 6000 unknowns "
-                               "with SuperLU, 25000 with PARDISO.", ge=1),
+                               "\"auto\"; default the measured crossover: 4000 unknowns "
+                               "with SuperLU, 6000 with PARDISO.", ge=1),
         "krylov_rtol": Float(1e-10, "Relative tolerance of the AMG-Krylov solve (inexact "
                              "Newton with looser tolerances was measured: 2-25x more "
                              "Newton iterations on the compaction stack).", "1", gt=0),
