@@ -3,7 +3,14 @@
 GMRES on J = [[K, −G], [Gᵀ/Δt, A]] with the block lower-triangular preconditioner
 [[K̂, 0], [Gᵀ/Δt, Ŝ]]: K̂ one smoothed-aggregation V-cycle on the skeleton stiffness (its
 near-null space the rigid-body modes), Ŝ one on the Schur approximation
-A + Gᵀ diag(K)⁻¹ G/Δt.
+S = A + Gᵀ diag(K)⁻¹ G/Δt.
+
+:class:`BlockSolver` keeps both hierarchies across Newton iterations and coupling steps
+with the rebuild rule of :class:`wcm_core.linalg.ReusedAMG`: a new matrix of the same
+shapes replaces the fine level of each hierarchy (smoothers set again, the coarse levels
+kept) until a GMRES solve needs more than ``rebuild_factor`` times the iterations of the
+first solve after the last build, or fails (then it is rebuilt and the solve retried).
+Building the two hierarchies is most of the cost of a fresh solve (docs/performance.md).
 """
 
 from __future__ import annotations
@@ -13,62 +20,149 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError
+from wcm_core.krylov import vcycle
 from wcm_core.linalg import smoothed_aggregation
 
+#: pyamg's smoothed-aggregation default smoothers, set again after a fine-level swap
+_SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
 
-def block_gmres(Kff, G, Gt, App, J, rhs, modes, nt, rtol):
-    """Solve J sol = rhs by block-preconditioned GMRES.
+
+class BlockSolver:
+    """Block-preconditioned GMRES for the monolithic Jacobian with reused AMG hierarchies.
 
     Parameters
     ----------
-    Kff, G, Gt, App : scipy.sparse matrices
-        The blocks of J on the free unknowns (skeleton stiffness with the tool rows,
-        fluid-force coupling, volume-source coupling over Δt, Darcy operator).
-    J : scipy.sparse matrix
-        The whole Jacobian.
-    rhs : ndarray
-    modes : ndarray (n_u − nt, 6)
-        Rigid-body modes of the free skeleton components.
-    nt : int
-        Number of force-controlled tool travels appended to the skeleton unknowns.
     rtol : float
-        Relative tolerance.
+        Relative tolerance ‖rhs − J sol‖ ≤ rtol ‖rhs‖ (accepted up to 10 rtol).
+    reuse : bool
+        Keep the hierarchies across solves (False: build both for every solve, the
+        behaviour before the reuse, kept for the comparison in benchmarks and tests).
+    rebuild_factor : float
+        Rebuild when a solve needs more than this many times the GMRES iterations of the
+        first solve after the last build.
+    restart, maxiter : int
+        GMRES restart length and number of restarts.
 
-    Returns
-    -------
-    (ndarray, int)
-        The solution and the GMRES iterations.
-
-    Raises
-    ------
-    RunError
-        When the residual is above 10 rtol after the iterations allowed.
+    Attributes
+    ----------
+    stats : dict
+        ``builds``, ``solves``, ``iterations`` (of the last solve), ``total_iterations``,
+        ``setup_time`` and ``solve_time`` (s, wall clock; setup includes S and the
+        hierarchies), ``setup_cpu`` and ``solve_cpu`` (s, CPU time of the process).
     """
-    nu = Kff.shape[0]
-    S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
-    B = np.vstack([modes, np.zeros((nt, 6))])
-    Mk = smoothed_aggregation(Kff.tocsr(), B=B, symmetry="nonsymmetric").aspreconditioner()
-    Ms = smoothed_aggregation(S).aspreconditioner()
 
-    def apply(r):
-        yu = Mk @ r[:nu]
-        yp = Ms @ (r[nu:] - Gt @ yu)
-        return np.concatenate([yu, yp])
+    def __init__(self, rtol, reuse=True, rebuild_factor=1.5, restart=100, maxiter=20):
+        self.rtol, self.reuse, self.factor = rtol, reuse, rebuild_factor
+        self.restart, self.maxiter = restart, maxiter
+        self.mk = self.ms = self.key = self.base = None
+        self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0,
+                      "setup_time": 0.0, "solve_time": 0.0, "setup_cpu": 0.0,
+                      "solve_cpu": 0.0}
 
-    M = spla.LinearOperator(J.shape, matvec=apply)
-    count = [0]
+    def _build(self, Kff, S, modes, nt):
+        B = np.vstack([modes(), np.zeros((nt, 6))])
+        self.mk = smoothed_aggregation(Kff, B=B, symmetry="nonsymmetric")
+        self.ms = smoothed_aggregation(S)
+        self.key = (Kff.shape[0], S.shape[0])
+        self.base = None
+        self.stats["builds"] += 1
 
-    def cb(_):
-        count[0] += 1
+    @staticmethod
+    def _swap(ml, A):
+        from pyamg.relaxation.smoothing import change_smoothers
 
-    sol, _ = spla.gmres(J, rhs, M=M, rtol=rtol, restart=100, maxiter=20, callback=cb,
-                        callback_type="pr_norm")
-    rel = float(np.linalg.norm(J @ sol - rhs)) / max(float(np.linalg.norm(rhs)), 1e-300)
-    if not rel <= 10 * rtol:
-        raise RunError(f"monolithic coupling: block-preconditioned GMRES stopped at "
-                       f"relative residual {rel:.3g} after {count[0]} iterations",
-                       {"scheme": "monolithic"})
-    return sol, count[0]
+        ml.levels[0].A = A
+        change_smoothers(ml, _SMOOTHER, _SMOOTHER)
+
+    def _gmres(self, J, rhs, Gt, nu):
+        mk, ms = self.mk, self.ms
+
+        def apply(r):
+            yu = vcycle(mk, np.ascontiguousarray(r[:nu]))
+            yp = vcycle(ms, r[nu:] - Gt @ yu)
+            return np.concatenate([yu, yp])
+
+        M = spla.LinearOperator(J.shape, matvec=apply, dtype=float)
+        count = [0]
+
+        def cb(_):
+            count[0] += 1
+
+        sol, _ = spla.gmres(J, rhs, M=M, rtol=self.rtol, restart=self.restart,
+                            maxiter=self.maxiter, callback=cb, callback_type="pr_norm")
+        rel = float(np.linalg.norm(J @ sol - rhs)) / max(float(np.linalg.norm(rhs)), 1e-300)
+        return sol, count[0], rel
+
+    def solve(self, Kff, G, Gt, App, J, rhs, modes, nt=0):
+        """Solve J sol = rhs; returns (sol, GMRES iterations).
+
+        Parameters
+        ----------
+        Kff, G, Gt, App : scipy.sparse matrices
+            The blocks of J on the free unknowns (skeleton stiffness with the tool rows,
+            fluid-force coupling, volume-source coupling over Δt, Darcy operator).
+        J : scipy.sparse matrix
+            The whole Jacobian.
+        rhs : ndarray
+        modes : callable
+            Returns the rigid-body modes (n_u − nt, 6) of the free skeleton components;
+            called only when a hierarchy is built.
+        nt : int
+            Number of force-controlled tool travels appended to the skeleton unknowns.
+
+        Raises
+        ------
+        RunError
+            When the residual is above 10 rtol on fresh hierarchies.
+        """
+        import time
+
+        t0, c0 = time.perf_counter(), time.process_time()
+        nu = Kff.shape[0]
+        Kff, Gt, J = Kff.tocsr(), Gt.tocsr(), J.tocsr()
+        S = (App + Gt @ sp.diags(1.0 / Kff.diagonal()) @ G).tocsr()
+        fresh = not self.reuse or self.mk is None or self.key != (nu, S.shape[0])
+        if fresh:
+            self._build(Kff, S, modes, nt)
+        else:
+            self._swap(self.mk, Kff)
+            self._swap(self.ms, S)
+        t1, c1 = time.perf_counter(), time.process_time()
+        sol, its, rel = self._gmres(J, rhs, Gt, nu)
+        spent = 0
+        if not rel <= 10 * self.rtol and not fresh:   # stale hierarchies: rebuild, retry
+            spent = its
+            t2, c2 = time.perf_counter(), time.process_time()
+            self._build(Kff, S, modes, nt)
+            t1 += time.perf_counter() - t2
+            c1 += time.process_time() - c2
+            sol, its, rel = self._gmres(J, rhs, Gt, nu)
+        t3, c3 = time.perf_counter(), time.process_time()
+        self.stats["setup_time"] += t1 - t0
+        self.stats["solve_time"] += t3 - t1
+        self.stats["setup_cpu"] += c1 - c0
+        self.stats["solve_cpu"] += c3 - c1
+        self.stats["solves"] += 1
+        if not rel <= 10 * self.rtol:
+            raise RunError(f"monolithic coupling: block-preconditioned GMRES stopped at "
+                           f"relative residual {rel:.3g} after {its} iterations",
+                           {"scheme": "monolithic"})
+        if self.base is None:
+            self.base = max(its, 1)
+        elif its > self.factor * self.base:
+            self.mk = None                        # rebuild before the next solve
+        its += spent
+        self.stats["iterations"] = its
+        self.stats["total_iterations"] += its
+        return sol, its
 
 
-__all__ = ["block_gmres"]
+def block_gmres(Kff, G, Gt, App, J, rhs, modes, nt, rtol):
+    """One solve on fresh hierarchies (:class:`BlockSolver` with ``reuse=False``).
+
+    ``modes`` is the array of rigid-body modes; returns (sol, GMRES iterations).
+    """
+    return BlockSolver(rtol, reuse=False).solve(Kff, G, Gt, App, J, rhs, lambda: modes, nt)
+
+
+__all__ = ["BlockSolver", "block_gmres"]

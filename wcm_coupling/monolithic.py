@@ -33,7 +33,8 @@ shared with D; equal to round-off). The system is solved directly (SuperLU with 
 pivots, the matrix gathered into a pattern kept across iterations:
 :mod:`wcm_coupling.coupled_direct`) or, above ``direct_max_dofs``, by GMRES with a
 block-triangular preconditioner: AMG on K and AMG on the approximate Schur complement
-A + D diag(K)⁻¹ G / Δt.
+A + D diag(K)⁻¹ G / Δt, both hierarchies reused across Newton iterations and coupling
+steps until the GMRES iterations grow (:class:`wcm_coupling.block_solve.BlockSolver`).
 
 After convergence the flow submodel takes the step on the converged geometry (its own
 bookkeeping of resin, vents and fill), which reproduces p; the difference is checked.
@@ -55,7 +56,7 @@ from wcm_core.schema import Bool, Choice, Float, Int, Regions, Section
 from wcm_core.tolerance import EPS, ROUNDOFF_FACTOR, ScaledTolerance, roundoff_floor
 
 from .base import TIME_SCHEME, TwoWayCoupling
-from .block_solve import block_gmres
+from .block_solve import BlockSolver
 from .blocks import (
     element_volume_gradients,
     face_coupling_matrix,
@@ -81,6 +82,10 @@ class MonolithicCoupling(TwoWayCoupling):
     #: direct solves on the cached pattern (coupled_direct); False: the sliced-and-bmat
     #: assembly of the same matrix (kept for the comparison in tests and benchmarks)
     cached_pattern = True
+    #: keep the block preconditioner's AMG hierarchies across Newton iterations and
+    #: coupling steps (block_solve.BlockSolver); False: rebuilt for every solve (the
+    #: behaviour before, kept for the comparison in benchmarks/monolithic_scaling.py)
+    reuse_block_hierarchy = True
 
     parameters = Section({
         "newton": Section({
@@ -153,6 +158,7 @@ class MonolithicCoupling(TwoWayCoupling):
         self.loaded, self.pressed, self.normals = None, [], None
         self._cutbacks_left = self.params["step"]["max_cutbacks"]
         self._direct = None
+        self._block = None
 
     def _setup_time_scheme(self):
         """Hand ``time_scheme`` to the flow, which owns the resin balance's derivatives."""
@@ -435,9 +441,19 @@ class MonolithicCoupling(TwoWayCoupling):
         return self.skeleton.tool_residual(), sp.csr_matrix(np.array(rows))
 
     def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu, nt=0):
-        sol, its = block_gmres(Kff, G, Gt, App, J, rhs, rigid_modes(x)[fu], nt,
-                               self.params["newton"]["krylov_rtol"])
+        if self._block is None:
+            self._block = BlockSolver(self.params["newton"]["krylov_rtol"],
+                                      reuse=self.reuse_block_hierarchy)
+        sol, its = self._block.solve(Kff, G, Gt, App, J, rhs, lambda: rigid_modes(x)[fu], nt)
+        st = self._block.stats
         self.stats["krylov_iterations"] = self.stats.get("krylov_iterations", 0) + its
+        self.stats["max_krylov_iterations"] = max(self.stats.get("max_krylov_iterations", 0),
+                                                  its)
+        self.stats["amg_builds"] = st["builds"]
+        self.stats["block_setup_time"] = st["setup_time"]
+        self.stats["block_solve_time"] = st["solve_time"]
+        self.stats["block_setup_cpu"] = st["setup_cpu"]
+        self.stats["block_solve_cpu"] = st["solve_cpu"]
         return sol
 
     def _commit(self, t, dt, x, cur):
