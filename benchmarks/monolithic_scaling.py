@@ -12,9 +12,12 @@ largest pressure difference to the direct solve (or to the fresh block solve abo
 ``--direct-max``). Solvers:
 
 - ``direct``  SuperLU with static pivots on the cached pattern (below ``--direct-max``),
-- ``fresh``   block-AMG GMRES, both hierarchies built for every Newton iteration (the
-              behaviour before the reuse: ``MonolithicCoupling.reuse_block_hierarchy =
-              False``),
+- ``old``     block-AMG GMRES as before this study: both hierarchies built for every
+              Newton iteration (``MonolithicCoupling.reuse_block_hierarchy = False``), the
+              Schur AMG with pyamg's symmetric strength (``block_schur_strength =
+              "symmetric"``),
+- ``fresh``   both hierarchies built for every Newton iteration, the Schur AMG with the
+              evolution strength (the new default),
 - ``reuse``   block-AMG GMRES, the hierarchies kept across Newton iterations and coupling
               steps (``wcm_coupling.block_solve.BlockSolver``, the default).
 
@@ -62,7 +65,8 @@ def case(nx, solver, geometry=True):
     from wcm_core import Simulation
     from wcm_coupling.monolithic import MonolithicCoupling
 
-    MonolithicCoupling.reuse_block_hierarchy = solver != "fresh"
+    MonolithicCoupling.reuse_block_hierarchy = solver not in ("fresh", "old")
+    MonolithicCoupling.block_schur_strength = "symmetric" if solver == "old" else "evolution"
     sim = Simulation(strip_scene(nx, solver, geometry))
     t0, c0 = time.perf_counter(), time.process_time()
     while not sim.done:
@@ -109,8 +113,8 @@ def exponent(rows, key="per_it"):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[56, 112, 224, 460])
-    ap.add_argument("--solvers", nargs="+", default=["direct", "fresh", "reuse"],
-                    choices=("direct", "fresh", "reuse"))
+    ap.add_argument("--solvers", nargs="+", default=["direct", "old", "fresh", "reuse"],
+                    choices=("direct", "old", "fresh", "reuse"))
     ap.add_argument("--direct-max", type=int, default=30000,
                     help="skip the direct solve above this many unknowns")
     ap.add_argument("--geometry", type=int, nargs="*", default=[40, 80],

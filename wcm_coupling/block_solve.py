@@ -25,6 +25,12 @@ from wcm_core.linalg import smoothed_aggregation
 
 #: pyamg's smoothed-aggregation default smoothers, set again after a fine-level swap
 _SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
+#: strength of connection of the Schur hierarchy: "evolution" with the D_A projection (the
+#: flow's choice for thin elements) keeps GMRES at 13-17 iterations from 5k to 77k
+#: unknowns on the squeeze strip, where the symmetric measure (pyamg's default, theta 0)
+#: needed 26 -> 53 as the elements turned from flat to tall (docs/performance.md)
+SCHUR_STRENGTH = {"evolution": ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 2.0}),
+                  "symmetric": ("symmetric", {"theta": 0.0})}
 
 
 class BlockSolver:
@@ -42,6 +48,9 @@ class BlockSolver:
         first solve after the last build.
     restart, maxiter : int
         GMRES restart length and number of restarts.
+    schur_strength : {"evolution", "symmetric"}
+        Strength of connection of the Schur hierarchy (:data:`SCHUR_STRENGTH`;
+        "symmetric" is the behaviour before, kept for the comparison).
 
     Attributes
     ----------
@@ -51,8 +60,10 @@ class BlockSolver:
         hierarchies), ``setup_cpu`` and ``solve_cpu`` (s, CPU time of the process).
     """
 
-    def __init__(self, rtol, reuse=True, rebuild_factor=1.5, restart=100, maxiter=20):
+    def __init__(self, rtol, reuse=True, rebuild_factor=1.5, restart=100, maxiter=20,
+                 schur_strength="evolution"):
         self.rtol, self.reuse, self.factor = rtol, reuse, rebuild_factor
+        self.schur_strength = SCHUR_STRENGTH[schur_strength]
         self.restart, self.maxiter = restart, maxiter
         self.mk = self.ms = self.key = self.base = None
         self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0,
@@ -62,7 +73,8 @@ class BlockSolver:
     def _build(self, Kff, S, modes, nt):
         B = np.vstack([modes(), np.zeros((nt, 6))])
         self.mk = smoothed_aggregation(Kff, B=B, symmetry="nonsymmetric")
-        self.ms = smoothed_aggregation(S)
+        # pyamg may compact its input in place (evolution strength): give it a copy
+        self.ms = smoothed_aggregation(S.copy(), strength=self.schur_strength)
         self.key = (Kff.shape[0], S.shape[0])
         self.base = None
         self.stats["builds"] += 1
@@ -158,11 +170,11 @@ class BlockSolver:
 
 
 def block_gmres(Kff, G, Gt, App, J, rhs, modes, nt, rtol):
-    """One solve on fresh hierarchies (:class:`BlockSolver` with ``reuse=False``).
+    """One solve on fresh hierarchies with the symmetric Schur strength: the solver
+    before :class:`BlockSolver`. ``modes`` is the array of rigid-body modes; returns
+    (sol, GMRES iterations)."""
+    return BlockSolver(rtol, reuse=False, schur_strength="symmetric").solve(
+        Kff, G, Gt, App, J, rhs, lambda: modes, nt)
 
-    ``modes`` is the array of rigid-body modes; returns (sol, GMRES iterations).
-    """
-    return BlockSolver(rtol, reuse=False).solve(Kff, G, Gt, App, J, rhs, lambda: modes, nt)
 
-
-__all__ = ["BlockSolver", "block_gmres"]
+__all__ = ["SCHUR_STRENGTH", "BlockSolver", "block_gmres"]

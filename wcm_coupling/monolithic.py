@@ -86,6 +86,9 @@ class MonolithicCoupling(TwoWayCoupling):
     #: coupling steps (block_solve.BlockSolver); False: rebuilt for every solve (the
     #: behaviour before, kept for the comparison in benchmarks/monolithic_scaling.py)
     reuse_block_hierarchy = True
+    #: strength of connection of the Schur AMG (block_solve.SCHUR_STRENGTH; "symmetric":
+    #: the one before, for the same comparison)
+    block_schur_strength = "evolution"
 
     parameters = Section({
         "newton": Section({
@@ -443,7 +446,8 @@ class MonolithicCoupling(TwoWayCoupling):
     def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu, nt=0):
         if self._block is None:
             self._block = BlockSolver(self.params["newton"]["krylov_rtol"],
-                                      reuse=self.reuse_block_hierarchy)
+                                      reuse=self.reuse_block_hierarchy,
+                                      schur_strength=self.block_schur_strength)
         sol, its = self._block.solve(Kff, G, Gt, App, J, rhs, lambda: rigid_modes(x)[fu], nt)
         st = self._block.stats
         self.stats["krylov_iterations"] = self.stats.get("krylov_iterations", 0) + its
