@@ -33,13 +33,12 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
-import sys
 import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 
+import child_runs  # noqa: E402  (benchmarks/child_runs.py, next to this script)
 import numpy as np  # noqa: E402
 
 
@@ -90,16 +89,7 @@ def case(nx, solver, geometry=True):
 
 def run_child(args):
     """Run one case in a fresh process; its result dict (or None when it failed)."""
-    cmd = [sys.executable, os.path.abspath(__file__), "--child", *map(str, args)]
-    load = os.getloadavg()[0]
-    out = subprocess.run(cmd, capture_output=True, text=True)
-    for line in out.stdout.splitlines()[::-1]:
-        if line.startswith("{"):
-            r = json.loads(line)
-            r["load"] = load
-            return r
-    sys.stderr.write(out.stderr[-2000:])
-    return None
+    return child_runs.run_child(__file__, args)
 
 
 def exponent(rows, key="per_it"):
