@@ -10,6 +10,9 @@ One place for what forming, flow and coupling each solved on their own before:
   nothing holds must not make the factorisation singular);
 - :func:`static_pivot_solve`: SuperLU with static diagonal pivots, for coupled systems
   whose diagonal blocks are both positive, with partial pivoting as fallback;
+- :class:`RebuildRule` and :func:`swap_fine_matrix`: the reuse of an AMG hierarchy
+  across matrices of one shape (the flow's pressure solve, the forming AMG, the
+  monolithic block preconditioner), until the iterations grow;
 - :class:`ReusedAMG`: CG/GMRES preconditioned by a smoothed-aggregation hierarchy that
   is reused across matrices of one shape until the iterations grow (the rebuild rule).
 
@@ -131,6 +134,52 @@ SMOOTHERS = {
 }
 
 
+def swap_fine_matrix(ml, A, pre, post):
+    """Put matrix A on the finest level of hierarchy ``ml`` and set its smoothers again.
+
+    pyamg's ``change_solve_matrix`` would reset the smoothers to a forward sweep (a
+    symmetric V-cycle turns non-symmetric and CG stalls): swap the matrix, keep the
+    coarse levels, and set ``pre`` / ``post`` smoothers anew.
+    """
+    from pyamg.relaxation.smoothing import change_smoothers  # lazy: ~0.1 s import
+
+    ml.levels[0].A = A
+    change_smoothers(ml, pre, post)
+
+
+class RebuildRule:
+    """When a reused hierarchy is stale: a solve needing more than ``factor`` times the
+    iterations of the first solve after the last build.
+
+    Parameters
+    ----------
+    factor : float
+
+    Attributes
+    ----------
+    base : int or None
+        Iterations of the first solve after the last build (None right after a build).
+    """
+
+    def __init__(self, factor):
+        self.factor = factor
+        self.base = None
+
+    def reset(self):
+        """A hierarchy was (re)built: the next solve sets the reference count."""
+        self.base = None
+
+    def stale(self, iterations, count=True):
+        """Record a solve of ``iterations``; True when the hierarchy should be rebuilt
+        before the next solve. ``count = False``: the solve does not set the reference
+        count (it only finished another solve's iterate)."""
+        if self.base is None:
+            if count:
+                self.base = max(iterations, 1)
+            return False
+        return iterations > self.factor * self.base
+
+
 class ReusedAMG:
     """CG (GMRES for a non-symmetric matrix) preconditioned by a reused pyamg hierarchy.
 
@@ -169,13 +218,13 @@ class ReusedAMG:
     def __init__(self, rtol, maxiter=400, rebuild_factor=1.5, strength="symmetric",
                  theta=0.0, smoother="gauss_seidel", max_coarse=50, single=False,
                  label="linear solve", hint="try a direct solver"):
-        self.rtol, self.maxiter, self.factor = rtol, maxiter, rebuild_factor
+        self.rtol, self.maxiter, self.rule = rtol, maxiter, RebuildRule(rebuild_factor)
         self.strength = (("symmetric", {"theta": theta}) if strength == "symmetric"
                          else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 4.0}))
         self.pre, self.post = SMOOTHERS[smoother]
         self.max_coarse, self.label, self.hint = max_coarse, label, hint
         self.dtype = np.float32 if single else np.float64
-        self.ml, self.key, self.base = None, None, None
+        self.ml, self.key = None, None
         self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0}
 
     def _build(self, K, near_null, symmetric):
@@ -196,7 +245,7 @@ class ReusedAMG:
             change_smoothers(self.ml, self.pre, self.post)
         self._coarse_regular()
         self.key = (K.shape[0], symmetric)
-        self.base = None
+        self.rule.reset()
         self.stats["builds"] += 1
 
     def _coarse_regular(self):
@@ -249,9 +298,6 @@ class ReusedAMG:
         RunError
             The Krylov solve did not reach ten times its tolerance on a fresh hierarchy.
         """
-        from pyamg.relaxation.smoothing import change_smoothers
-
-
         rtol = self.rtol if rtol is None else rtol
         K = K.tocsr()
         self.stats["solves"] += 1
@@ -264,10 +310,7 @@ class ReusedAMG:
         if fresh:
             self._build(K, near_null, symmetric)
         else:
-            # change_solve_matrix would reset the smoothers to a forward sweep (the
-            # V-cycle turns non-symmetric and CG stalls): swap the matrix, set them again
-            self.ml.levels[0].A = K.astype(self.dtype)
-            change_smoothers(self.ml, self.pre, self.post)
+            swap_fine_matrix(self.ml, K.astype(self.dtype), self.pre, self.post)
         x, ok, its = self._krylov(K, b, symmetric, rtol)
         ok = ok and float(np.linalg.norm(b - K @ x)) <= 10 * rtol * nb
         spent = 0
@@ -281,9 +324,7 @@ class ReusedAMG:
             raise RunError(f"{self.label}: the AMG-Krylov solve stopped at relative "
                            f"residual {rel:.3g} after {its} iterations (target {rtol:g}); "
                            f"{self.hint}", {"iterations": its, "residual": rel})
-        if self.base is None:
-            self.base = max(its, 1)
-        elif its > self.factor * self.base:
+        if self.rule.stale(its):
             self.ml = None                       # rebuild before the next solve
         its += spent
         self.stats["iterations"] = its
@@ -291,5 +332,5 @@ class ReusedAMG:
         return x, its
 
 
-__all__ = ["SMOOTHERS", "ReusedAMG", "rigid_modes", "shifted_direct_solve", "smoothed_aggregation",
-           "static_pivot_solve"]
+__all__ = ["SMOOTHERS", "RebuildRule", "ReusedAMG", "rigid_modes", "shifted_direct_solve",
+           "smoothed_aggregation", "static_pivot_solve", "swap_fine_matrix"]

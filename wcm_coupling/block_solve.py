@@ -21,7 +21,7 @@ import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError
 from wcm_core.krylov import vcycle
-from wcm_core.linalg import smoothed_aggregation
+from wcm_core.linalg import RebuildRule, smoothed_aggregation, swap_fine_matrix
 
 #: pyamg's smoothed-aggregation default smoothers, set again after a fine-level swap
 _SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
@@ -62,10 +62,10 @@ class BlockSolver:
 
     def __init__(self, rtol, reuse=True, rebuild_factor=1.5, restart=100, maxiter=20,
                  schur_strength="evolution"):
-        self.rtol, self.reuse, self.factor = rtol, reuse, rebuild_factor
+        self.rtol, self.reuse, self.rule = rtol, reuse, RebuildRule(rebuild_factor)
         self.schur_strength = SCHUR_STRENGTH[schur_strength]
         self.restart, self.maxiter = restart, maxiter
-        self.mk = self.ms = self.key = self.base = None
+        self.mk = self.ms = self.key = None
         self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0,
                       "setup_time": 0.0, "solve_time": 0.0, "setup_cpu": 0.0,
                       "solve_cpu": 0.0}
@@ -76,15 +76,13 @@ class BlockSolver:
         # pyamg may compact its input in place (evolution strength): give it a copy
         self.ms = smoothed_aggregation(S.copy(), strength=self.schur_strength)
         self.key = (Kff.shape[0], S.shape[0])
-        self.base = None
+        self.rule.reset()
         self.stats["builds"] += 1
 
-    @staticmethod
-    def _swap(ml, A):
-        from pyamg.relaxation.smoothing import change_smoothers
-
-        ml.levels[0].A = A
-        change_smoothers(ml, _SMOOTHER, _SMOOTHER)
+    @property
+    def factor(self):
+        """The rebuild factor of the reuse rule."""
+        return self.rule.factor
 
     def _gmres(self, J, rhs, Gt, nu):
         mk, ms = self.mk, self.ms
@@ -137,8 +135,8 @@ class BlockSolver:
         if fresh:
             self._build(Kff, S, modes, nt)
         else:
-            self._swap(self.mk, Kff)
-            self._swap(self.ms, S)
+            swap_fine_matrix(self.mk, Kff, _SMOOTHER, _SMOOTHER)
+            swap_fine_matrix(self.ms, S, _SMOOTHER, _SMOOTHER)
         t1, c1 = time.perf_counter(), time.process_time()
         sol, its, rel = self._gmres(J, rhs, Gt, nu)
         spent = 0
@@ -159,9 +157,7 @@ class BlockSolver:
             raise RunError(f"monolithic coupling: block-preconditioned GMRES stopped at "
                            f"relative residual {rel:.3g} after {its} iterations",
                            {"scheme": "monolithic"})
-        if self.base is None:
-            self.base = max(its, 1)
-        elif its > self.factor * self.base:
+        if self.rule.stale(its):
             self.mk = None                        # rebuild before the next solve
         its += spent
         self.stats["iterations"] = its

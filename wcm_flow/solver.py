@@ -26,7 +26,7 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError
-from wcm_core.linalg import smoothed_aggregation
+from wcm_core.linalg import RebuildRule, smoothed_aggregation, swap_fine_matrix
 from wcm_core.schema import Choice, Float, Int, Section
 
 from . import krylov
@@ -208,7 +208,7 @@ class AMGSolver:
     def __init__(self, params):
         self.params = params
         self.ml = None
-        self.base_iterations = None
+        self.rule = RebuildRule(params["rebuild_factor"])
         self.strength = "symmetric" if params["strength"] == "auto" else params["strength"]
         self.stats = {"iterations": 0, "rebuilds": 0, "setup_time": 0.0, "solve_time": 0.0,
                       "rebuilt": False, "strength": self.strength, "discarded_iterations": 0}
@@ -229,7 +229,12 @@ class AMGSolver:
                                        smooth=smooth)
         self.stats["setup_time"] += time.perf_counter() - t0
         self.stats["rebuilds"] += 1
-        self.base_iterations = None
+        self.rule.reset()
+
+    @property
+    def base_iterations(self):
+        """CG iterations of the first solve after the last rebuild (None before it)."""
+        return self.rule.base
 
     def _cg(self, A, b, x0, maxiter=None):
         return krylov.pcg(A, b, x0, self.ml, self.params["rtol"],
@@ -281,10 +286,7 @@ class AMGSolver:
             # MultilevelSolver.change_solve_matrix rebuilds the smoothers with their default
             # (forward) sweep: the preconditioner turns non-symmetric and CG stalls. Swap
             # the fine matrix and set the symmetric smoothers again instead.
-            self.ml.levels[0].A = A
-            from pyamg.relaxation.smoothing import change_smoothers  # lazy: ~0.1 s import
-
-            change_smoothers(self.ml, PRE, POST)
+            swap_fine_matrix(self.ml, A, PRE, POST)
             self.stats["setup_time"] += time.perf_counter() - t0
         t0 = time.perf_counter()
         discarded, switched = 0, False
@@ -316,12 +318,9 @@ class AMGSolver:
                 f"{self.params['maxiter']}; try solver.strength = \"evolution\" for thin "
                 f"elements or strong anisotropy)",
                 {"solver": "amg", "residuals": [float(r / nb) for r in res]})
-        if self.base_iterations is None:
-            # after the auto switch the solve only finished the probe's iterate: the next
-            # solve sets the reference count (else every later solve would trigger a rebuild)
-            if not switched:
-                self.base_iterations = max(n_it, 1)
-        elif n_it > self.params["rebuild_factor"] * self.base_iterations:
+        # after the auto switch the solve only finished the probe's iterate: the next
+        # solve sets the reference count (else every later solve would trigger a rebuild)
+        if self.rule.stale(n_it, count=not switched):
             self.ml = None  # rebuild before the next solve
         return x
 
