@@ -59,6 +59,7 @@ def rotation(axis, angle):
 @pytest.mark.parametrize("membrane,compaction", [
     ({"law": "linear-elastic", "youngs_modulus": E, "poisson_ratio": NU}, None),
     ({"law": "udncf"}, {"law": "kit-exponential"}),
+    ({"law": "udncf-hyperelastic"}, {"law": "kit-exponential"}),
 ])
 def test_patch_test_distorted_mesh(membrane, compaction):
     """x = F X + c on a distorted mesh: every element has the same exact stress and the
@@ -86,6 +87,7 @@ def test_patch_test_distorted_mesh(membrane, compaction):
     ({"law": "orthotropic-elastic", "E1": 5000.0, "E2": 200.0, "E3": 100.0, "nu12": 0.2,
       "G12": 30.0}, None),
     ({"law": "udncf"}, {"law": "kit-exponential"}),
+    ({"law": "udncf-hyperelastic"}, {"law": "kit-exponential"}),
 ])
 def test_rigid_rotation_is_objective(membrane, compaction):
     """A stress-free and a pre-stretched block, rigidly rotated: the Cauchy stress only

@@ -1,7 +1,8 @@
 """wcm_forming: solid mechanics of the fabric skeleton (explicit or implicit quasi-static).
 
 Importing the package registers the ``forming`` submodel, the membrane laws
-(``linear-elastic``, ``orthotropic-elastic``, ``udncf``), the compaction laws
+(``linear-elastic``, ``orthotropic-elastic``, ``udncf``, ``udncf-hyperelastic``), the
+compaction laws
 (``kit-exponential``, ``power-law``, ``table``) and the friction laws (``coulomb``,
 ``frictionless``). Other packages use :class:`FormingSubmodel` only through the
 submodel protocol and :class:`wcm_core.protocols.ImplicitSkeleton`. See
@@ -11,7 +12,7 @@ submodel protocol and :class:`wcm_core.protocols.ImplicitSkeleton`. See
 of the kernels.
 """
 
-from . import compaction, contact, materials  # noqa: F401  (register the laws)
+from . import compaction, contact, materials, ncf_law  # noqa: F401  (register the laws)
 from .submodel import FormingSubmodel
 
 __all__ = ["FormingSubmodel"]

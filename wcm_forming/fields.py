@@ -4,9 +4,11 @@
 :func:`publish_fields` computes and publishes them from the submodel's state: positions,
 displacement, velocity, fiber volume content φ = φ0 V0/V, the current material frame,
 the volume rate of the nodal volumes, log strains along the material directions, the
-in-plane shear angle, Cauchy stress, tangent moduli, and the contact pressure and
-tangential traction per node. :func:`gauss_volumes` integrates the element and nodal
-volumes ∫ N_a dv that φ and the flow's control volumes see.
+in-plane shear angle (rad, and in degrees as the draping ``shear_angle``), the current
+fiber direction and the wrinkling indicator (compressive fiber strain), Cauchy stress,
+tangent moduli, and the contact pressure and tangential traction per node.
+:func:`gauss_volumes` integrates the element and nodal volumes ∫ N_a dv that φ and the
+flow's control volumes see.
 """
 
 from __future__ import annotations
@@ -31,6 +33,12 @@ FIELDS = (
      "Log strain along the in-plane perpendicular, ln|F b0|"),
     ("strain_shear", "element", (), "rad", "In-plane shear angle: π/2 − angle(F a0, F b0)"),
     ("strain_thickness", "element", (), "1", "Log thickness strain ln λ3, λ3 = 1/|F⁻ᵀ n0|"),
+    ("shear_angle", "element", (), "degree",
+     "Draping shear angle between the fiber and the stitching (in-plane perpendicular) "
+     "material lines: 90° − angle(F a0, F b0)"),
+    ("fiber_direction", "element", (3,), "1", "Current fiber direction F a0/|F a0|"),
+    ("wrinkling_indicator", "element", (), "1",
+     "Compressive fiber strain max(0, −ln|F a0|): where rovings buckle and wrinkles start"),
     ("stress", "element", (3, 3), "MPa", "Cauchy (effective) stress"),
     ("tangent_modulus", "element", (3,), "MPa",
      "Current tangent stiffness along the material axes a, b, n (the drained stiffness a "
@@ -72,8 +80,12 @@ def publish_fields(model):
     reg.publish("volume_rate", model.volume_rate.copy(), s)
     reg.publish("strain_fiber", np.log(la), s)
     reg.publish("strain_perpendicular", np.log(lb), s)
-    reg.publish("strain_shear", np.pi / 2 - np.arccos(np.clip(cosg, -1, 1)), s)
+    shear = np.pi / 2 - np.arccos(np.clip(cosg, -1, 1))
+    reg.publish("strain_shear", shear, s)
     reg.publish("strain_thickness", np.log(lam3), s)
+    reg.publish("shear_angle", np.degrees(shear), s)
+    reg.publish("fiber_direction", an, s)
+    reg.publish("wrinkling_indicator", np.maximum(-np.log(la), 0.0), s)
     reg.publish("stress", model.sig.copy(), s)
     reg.publish("tangent_modulus", model.kdir.copy(), s)
     ct = model.ct

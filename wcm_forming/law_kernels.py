@@ -27,14 +27,14 @@ from .materials import make_membrane_law
 def make_laws(materials):
     """Membrane and compaction law instances of the ``[materials.NAME]`` tables, in order.
 
-    A udncf material without a compaction law gets kit-exponential with its defaults
-    (Table 1 of the KIT publication); the elastic laws get none.
+    A udncf (or udncf-hyperelastic) material without a compaction law gets kit-exponential
+    with its defaults (Table 1 of the KIT publication); the elastic laws get none.
     """
     mem, comp = [], []
     for name, m in materials.items():
         mem.append(make_membrane_law(m["membrane"], f"materials.{name}"))
         spec = m["compaction"]
-        if spec is None and m["membrane"]["law"] == "udncf":
+        if spec is None and m["membrane"]["law"] in ("udncf", "udncf-hyperelastic"):
             spec = {"law": "kit-exponential", **validate(KitExponential.parameters, {})}
         comp.append(make_compaction_law(spec))
     return mem, comp
@@ -135,6 +135,46 @@ def compaction_pressure(kind, rows, k, tx, ty, tm, t0, t1, phi):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def ncf_stress(rows, k, e11, e22, e12, e13, e23):
+    """S and tangents of ``udncf-hyperelastic`` (the 15-tuple of :func:`membrane_stress`).
+
+    r = (E1t, E1c, E2, E2_cubic, E2c, G12, G12_lock, γ_lock, w, G13, G23); S = 2 ∂W/∂C
+    with the shear angle γ = asin(I8/√(I4 I6)) (equations in :mod:`wcm_forming.ncf_law`).
+    """
+    E1t, E1c, E2, E2n, E2c = rows[k, 0], rows[k, 1], rows[k, 2], rows[k, 3], rows[k, 4]
+    G, Gl, gl, w, G13, G23 = (rows[k, 5], rows[k, 6], rows[k, 7], rows[k, 8], rows[k, 9],
+                              rows[k, 10])
+    i4 = 1.0 + 2.0 * e11
+    i6 = 1.0 + 2.0 * e22
+    q = math.sqrt(i4 * i6)
+    c = 2.0 * e12 / q               # sin γ
+    cg = math.sqrt(max(1.0 - c * c, 1e-300))
+    ag = math.asin(min(abs(c), 1.0))
+    # τ(γ): tangent rising by a smoothstep from γ_lock − w to γ_lock
+    t = (ag - (gl - w)) / w
+    if t <= 0.0:
+        phi, sm = 0.0, 0.0
+    elif t < 1.0:
+        phi, sm = w * (t ** 3 - 0.5 * t ** 4), 3.0 * t * t - 2.0 * t ** 3
+    else:
+        phi, sm = 0.5 * w + (ag - gl), 1.0
+    tau = G * ag + Gl * phi
+    if c < 0.0:
+        tau = -tau
+    dtau = G + Gl * sm
+    s1 = E1t * e11 if e11 >= 0.0 else E1c * e11
+    if e22 >= 0.0:
+        s2, d2 = E2 * e22 + E2n * e22 ** 3, E2 + 3.0 * E2n * e22 * e22
+    else:
+        s2, d2 = E2c * e22, E2c
+    tc = tau * c / cg
+    # ∂S12/∂(2E12) at fixed I4, I6: (τ' + τ tan γ)/(cos²γ I4 I6)
+    t12 = (dtau + abs(tau) * abs(c) / cg) / (cg * cg * i4 * i6)
+    return (s1 - tc / i4, s2 - tc / i6, 0.0, tau / (cg * q), 2 * G13 * e13, 2 * G23 * e23,
+            max(E1t, E1c), max(d2, E2c), 0.0, 0.0, 0.0, 0.0, t12, G13, G23)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
     """S in the material frame and its tangents (kernel form), as a 15-tuple.
 
@@ -154,6 +194,8 @@ def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
         return (r0 * e11 + r3 * e22 + r4 * e33, r3 * e11 + r1 * e22 + r5 * e33,
                 r4 * e11 + r5 * e22 + r2 * e33, 2 * r6 * e12, 2 * r7 * e13, 2 * r8 * e23,
                 r0, r1, r2, abs(r3), abs(r4), abs(r5), r6, r7, r8)
+    if kind == 3:       # udncf-hyperelastic (wcm_forming.ncf_law)
+        return ncf_stress(rows, k, e11, e22, e12, e13, e23)
     # udncf, r = E1t E1c E2 E2nl G12 G12nl G13 G23
     e1 = r0 if e11 >= 0.0 else r1
     g = 2 * e12

@@ -27,6 +27,8 @@ Laws:
   in-plane shear S12 = G12·γ + G12nl·γ³ with γ = 2E12 (shear locking); soft
   out-of-plane shear S13 = G13·γ13, S23 = G23·γ23; no 33 term (the compaction law
   carries the thickness direction). **Every default value is a placeholder to calibrate.**
+- ``udncf-hyperelastic``: the draping law of :mod:`wcm_forming.ncf_law` (invariants of the
+  fiber and stitching material lines, shear on the true shear angle with locking).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from wcm_core.errors import SceneError
 from wcm_core.plugins import membrane_laws
 from wcm_core.schema import Float, Section
 
-KIND_LINEAR, KIND_ORTHOTROPIC, KIND_UDNCF = 0, 1, 2
+KIND_LINEAR, KIND_ORTHOTROPIC, KIND_UDNCF, KIND_UDNCF_HYPERELASTIC = 0, 1, 2, 3
 #: length of a parameter row of a membrane law
 N_PARAMS = 12
 #: the kinds the element kernel evaluates, and the layout of their parameter rows
@@ -47,6 +49,9 @@ KERNEL_KINDS = {
                       "C23, G12, G13, G23)",
     KIND_UDNCF: "UD-NCF stand-in, row = (E1_tension, E1_compression, E2, E2_cubic, G12, "
                 "G12_cubic, G13, G23)",
+    KIND_UDNCF_HYPERELASTIC: "UD-NCF draping law (wcm_forming.ncf_law), row = (E1_tension, "
+                             "E1_compression, E2, E2_cubic, E2_compression, G12, G12_lock, "
+                             "locking angle (rad), locking width (rad), G13, G23)",
 }
 
 

@@ -63,11 +63,12 @@ MATERIAL = Section({
                      "materials win where regions overlap."),
     "density": Float(1.8e-9, "Density of the dry fabric skeleton.", "t/mm^3", gt=0),
     "membrane": Named(membrane_laws, "udncf", "Membrane (in-plane, shear, fiber) law: "
-                      "\"udncf\", \"linear-elastic\", \"orthotropic-elastic\"."),
+                      "\"udncf\", \"udncf-hyperelastic\" (draping), \"linear-elastic\", "
+                      "\"orthotropic-elastic\"."),
     "compaction": Named(compaction_laws, None, "Transverse compaction law: "
                         "\"kit-exponential\", \"power-law\", \"table\"; absent: none for the "
                         "elastic laws, kit-exponential with the UD-NCF values of "
-                        "Table 1 of the KIT publication for udncf."),
+                        "Table 1 of the KIT publication for udncf and udncf-hyperelastic."),
 }, "A skeleton material.")
 
 TOOL = Section({
