@@ -125,3 +125,22 @@ def test_punch_surface_is_c1():
         assert lo[1] == pytest.approx(hi[1], abs=1e-4)
     assert h(0.0, 0.0)[0] == pytest.approx(R)
     assert h(rc + 5.0, 3.0) == (0.0, 0.0, 0.0)
+
+
+def test_example_script_quick(tmp_path, capsys):
+    """examples/kinematic_drape.py --quick runs, plots, and its coarse nets' rim shear on
+    the sphere agrees with the converged value of the fine nets (52.425° at s = 0.5 and
+    1 mm, docs/forming.md "Draping") within the coarse nets' discretisation error."""
+    import importlib.util
+    import os
+    path = os.path.join(os.path.dirname(__file__), "..", "examples", "kinematic_drape.py")
+    spec = importlib.util.spec_from_file_location("kinematic_drape_example", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.main(["--out", str(tmp_path), "--quick"])
+    out = capsys.readouterr().out
+    rims = [float(line.split("rim")[1].split("°")[0]) for line in out.splitlines()
+            if line.startswith("sphere")]
+    assert len(rims) == 2
+    assert abs(rims[-1] - 52.425) < 0.01 and abs(rims[0] - 52.425) < 0.02
+    assert (tmp_path / "kinematic_drape.png").stat().st_size > 10000
