@@ -88,6 +88,31 @@ def test_net_converges_to_the_chebyshev_net(sphere_nets, chebyshev):
     assert err_mid[-1] < 1e-3 and err_corner[-1] < 1e-2
 
 
+def _solid_angle(a, b, c):
+    """Solid angle of spherical triangles with unit corner vectors a, b, c (Van Oosterom
+    and Strackee 1983)."""
+    num = np.abs(np.einsum("...i,...i", a, np.cross(b, c)))
+    den = 1 + np.einsum("...i,...i", a, b) + np.einsum("...i,...i", b, c) \
+        + np.einsum("...i,...i", c, a)
+    return 2 * np.arctan2(num, den)
+
+
+def test_hazzidakis_corner_angle_is_the_integral_curvature(sphere_nets, chebyshev):
+    """Hazzidakis' formula for Chebyshev nets (1879): over the net rectangle [0, a]², the
+    integral of K dA is the angle excess, here the corner's shear angle γ(a, a) (the
+    generators meet at 90°). On a sphere: area of the net's quadrant / R². The area from
+    the net's nodes (cells as pairs of spherical triangles) and the net's corner angle
+    converge to the same value as the sine-Gordon solution."""
+    errs = []
+    for n, net in sorted(sphere_nets.items()):
+        p = net.points[n:, n:] / R
+        a, b, c, d = p[:-1, :-1], p[1:, :-1], p[1:, 1:], p[:-1, 1:]
+        area = math.degrees((_solid_angle(a, b, c) + _solid_angle(a, c, d)).sum())
+        errs.append(abs(area - chebyshev[200, 200]))
+        assert area == pytest.approx(net.shear_angles()[2 * n, 2 * n], abs=4e-3)
+    assert errs[-1] < 5e-3 and errs[0] / errs[-1] > 8
+
+
 def test_small_shear_is_K_u_v():
     """Near the start γ ≈ K u v (the first term of the Goursat problem), error O(K² u²v²)."""
     net = drape(Sphere(R), (0.0, 0.0, R), 0.25, 8)
