@@ -3,8 +3,10 @@
 The reference the draping tests compare a simulated shear-angle field with. The fabric
 is a net of inextensible yarns of two families (fiber directions u and v, 0/90), free to
 shear at the crossings (Mack and Taylor 1956, "The fitting of woven cloth to surfaces",
-Journal of the Textile Institute 47: T477; the same construction as the kinematic
-reference of Krogh, Bak, Kepler and Lund 2021). Discretely: nodes P(i, j) at fabric
+Journal of the Textile Institute 47: T477; the construction of the kinematic draping
+codes such as Krogh et al. 2021, "A simple MATLAB draping code for fiber-reinforced
+composites with application to optimization of manufacturing process parameters").
+Discretely: nodes P(i, j) at fabric
 coordinates (u, v) = (i s, j s), every net edge of length s.
 
 1. The generators: the two yarns through the start point (u = 0 and v = 0) are
