@@ -26,6 +26,7 @@ from . import threads
 from .errors import RunError, SceneError, WcmError
 from .mesh import Mesh
 from .meshbuild import check_regions, mesh_from_scene
+from .node_map import submodel_view
 from .output import HistoryWriter, ProbeSet, VtkWriter
 from .output.folder import prepare_output_dir
 from .output.plots import write_plots
@@ -196,10 +197,12 @@ class Simulation(RunControl):
                             self.scene["preform"]["fiber_volume_content"],
                             None if self.scene.get("gravity") is None
                             else self.scene["gravity"]["acceleration"])
-        for m in self.submodels:    # all declarations first: set-ups see the whole contract
-            m.declare(self.registry, self.mesh)
-        for m in self.submodels:
-            m.setup(self.registry, self.mesh)
+        # a merged_nodes submodel sees the bonded numbering of a stack with sliding plies
+        views = [submodel_view(m, self.registry, self.mesh) for m in self.submodels]
+        for m, v in zip(self.submodels, views):  # all declarations first: set-ups see all
+            m.declare(*v)
+        for m, v in zip(self.submodels, views):
+            m.setup(*v)
         cp = self.scene["coupling"]
         self.scheme = coupling_schemes.get(cp["scheme"])(cp, self.submodels, self.registry)
         self.scheme.out_dir = out_dir

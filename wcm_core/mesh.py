@@ -8,6 +8,12 @@ sets. The stack generator names the faces ``left`` (x = x0), ``right`` (x = x0 +
 ``front`` (y = y0), ``back`` (y = y0 + Ly), ``bottom`` (z = z0), ``top`` (z = z0 + H),
 the node set of each face by the same name, the element sets ``ply1`` … ``plyN`` and
 ``all`` (nodes and elements).
+
+Plies as separate bodies: an interface between plies k and k+1 given as ``sliding``
+gets two coincident node layers, the top of ply k and the bottom of ply k+1
+(:class:`PlyInterface`); ``merged_node`` maps every node to the node it would be in the
+bonded stack, so a model that needs one field through the stack (the flow) can work on
+:func:`merged_mesh`.
 """
 
 from __future__ import annotations
@@ -41,6 +47,11 @@ class Mesh:
         Ply index per element (0-based; -1 when unknown).
     ply_angles : ndarray
         Fiber angle of each ply in degrees (about the stacking normal, from x).
+    interfaces : list of PlyInterface
+        The sliding ply interfaces (coincident node pairs); empty for a bonded stack.
+    merged_node : ndarray (n,) of int or None
+        Node id of each node in the bonded numbering (both nodes of a sliding pair map to
+        one); None when every interface is bonded.
     """
 
     points: np.ndarray
@@ -51,6 +62,8 @@ class Mesh:
     frames: np.ndarray | None = None
     ply: np.ndarray | None = None
     ply_angles: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    interfaces: list = field(default_factory=list)
+    merged_node: np.ndarray | None = None
 
     def __post_init__(self):
         self.points = np.ascontiguousarray(self.points, dtype=float)
@@ -156,6 +169,51 @@ class Mesh:
         self.element_sets[name] = np.unique(np.asarray(elements, dtype=np.int64))
 
 
+@dataclass
+class PlyInterface:
+    """A sliding interface between two plies of a stack: coincident node pairs.
+
+    Attributes
+    ----------
+    index : int
+        1-based: the interface between ply ``index`` and ply ``index + 1``.
+    lower, upper : ndarray (k,) of int
+        Node of the lower ply's top and the coincident node of the upper ply's bottom.
+    lower_quads, upper_quads : ndarray (q, 4)
+        The faces of both sides (the lower's oriented out of the lower ply, +normal).
+    """
+
+    index: int
+    lower: np.ndarray
+    upper: np.ndarray
+    lower_quads: np.ndarray
+    upper_quads: np.ndarray
+
+
+def merged_mesh(mesh):
+    """The bonded view of a stack with sliding interfaces: the same elements, every
+    coincident pair of nodes one node (``mesh.merged_node``), regions mapped; its
+    ``split_of`` maps the nodes of ``mesh`` to it. A mesh without sliding interfaces is
+    returned as is. Positions: the mean of the coincident nodes (equal at t = 0)."""
+    if mesh.merged_node is None:
+        return mesh
+    cached = getattr(mesh, "_merged", None)
+    if cached is not None:
+        return cached
+    m = mesh.merged_node
+    n = int(m.max()) + 1
+    count = np.bincount(m, minlength=n).astype(float)
+    pts = np.stack([np.bincount(m, mesh.points[:, c], n) for c in range(3)], axis=1)
+    out = Mesh(pts / count[:, None], m[mesh.cells],
+               node_sets={k: np.unique(m[v]) for k, v in mesh.node_sets.items() if k != "all"},
+               element_sets=dict(mesh.element_sets),
+               faces={k: m[v] for k, v in mesh.faces.items()}, frames=mesh.frames,
+               ply=mesh.ply, ply_angles=mesh.ply_angles)
+    out.split_of = m
+    mesh._merged = out
+    return out
+
+
 def frames_from_angles(angles_deg, normal=(0.0, 0.0, 1.0)):
     """Material frames (m, 3, 3) for in-plane fiber angles about ``normal`` (from x)."""
     th = np.radians(np.asarray(angles_deg, dtype=float))
@@ -175,7 +233,8 @@ def _spacing(n, length):
     return np.linspace(0.0, length, n + 1)
 
 
-def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin=(0, 0, 0)):
+def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin=(0, 0, 0),
+               interfaces="bonded"):
     """Rectangular ply stack of hexahedra.
 
     Parameters
@@ -192,6 +251,9 @@ def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin
         Elements per ply through the thickness.
     origin : (float, float, float)
         Corner with the smallest coordinates.
+    interfaces : str or sequence of str
+        ``"bonded"`` (shared nodes) or ``"sliding"`` (two coincident node layers, a
+        :class:`PlyInterface`) for each of the n − 1 ply interfaces, bottom to top.
 
     Returns
     -------
@@ -211,6 +273,9 @@ def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin
     lx, ly = (float(s) for s in size)
     if nx < 1 or ny < 1 or np.any(through < 1) or lx <= 0 or ly <= 0 or np.any(thickness <= 0):
         raise MeshError("stack mesh needs positive sizes, thicknesses and element counts")
+    kinds = list(np.broadcast_to(np.asarray(interfaces, dtype=object), (max(n_plies - 1, 0),)))
+    if any(k not in ("bonded", "sliding") for k in kinds):
+        raise MeshError(f"ply interfaces must be 'bonded' or 'sliding', got {kinds}")
     z = [0.0]
     ply_of_layer = []
     for k in range(n_plies):
@@ -219,19 +284,33 @@ def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin
         ply_of_layer += [k] * int(through[k])
     z = np.array(z)
     z[-1] = thickness.sum()
-    x, y = _spacing(nx, lx), _spacing(ny, ly)
     nz = len(z) - 1
-    X, Y, Z = np.meshgrid(x, y, z, indexing="ij")
+    # node layers: a sliding interface has its plane twice (top of the ply below, bottom
+    # of the ply above); element layer K spans node layers bot[K] .. bot[K] + 1
+    layer_z, merged_layer, bot = [z[0]], [0], []
+    for K in range(nz):
+        bot.append(len(layer_z) - 1)
+        layer_z.append(z[K + 1])
+        merged_layer.append(K + 1)
+        ply_k = ply_of_layer[K]
+        if K + 1 < nz and ply_of_layer[K + 1] != ply_k and kinds[ply_k] == "sliding":
+            layer_z.append(z[K + 1])
+            merged_layer.append(K + 1)
+    layer_z, merged_layer, bot = np.array(layer_z), np.array(merged_layer), np.array(bot)
+    nl = len(layer_z)
+    x, y = _spacing(nx, lx), _spacing(ny, ly)
+    X, Y, Z = np.meshgrid(x, y, layer_z, indexing="ij")
     points = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1) + np.asarray(origin, float)
 
     def nid(i, j, k):
-        return (i * (ny + 1) + j) * (nz + 1) + k
+        return (i * (ny + 1) + j) * nl + k
 
     I, J, K = np.meshgrid(np.arange(nx), np.arange(ny), np.arange(nz), indexing="ij")
     I, J, K = I.ravel(), J.ravel(), K.ravel()
-    cells = np.stack([nid(I, J, K), nid(I + 1, J, K), nid(I + 1, J + 1, K), nid(I, J + 1, K),
-                      nid(I, J, K + 1), nid(I + 1, J, K + 1), nid(I + 1, J + 1, K + 1),
-                      nid(I, J + 1, K + 1)], axis=1)
+    B = bot[K]
+    cells = np.stack([nid(I, J, B), nid(I + 1, J, B), nid(I + 1, J + 1, B), nid(I, J + 1, B),
+                      nid(I, J, B + 1), nid(I + 1, J, B + 1), nid(I + 1, J + 1, B + 1),
+                      nid(I, J + 1, B + 1)], axis=1)
     ply = np.asarray(ply_of_layer)[K]
     mesh = Mesh(points, cells, frames=frames_from_angles(angles[ply]), ply=ply,
                 ply_angles=angles)
@@ -248,6 +327,17 @@ def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin
         mesh.node_sets[name] = np.unique(quads)
     for k in range(n_plies):
         mesh.element_sets[f"ply{k + 1}"] = np.flatnonzero(ply == k)
+    if nl > nz + 1:
+        IJ = np.arange((nx + 1) * (ny + 1))
+        mesh.merged_node = (IJ[:, None] * (nz + 1) + merged_layer[None, :]).ravel()
+        for K_top in np.flatnonzero(np.diff(bot) == 2):   # element layer below a split
+            lower_k = int(ply_of_layer[K_top])
+            lo_layer = bot[K_top] + 1
+            sel_lo = K == K_top
+            sel_up = K == K_top + 1
+            mesh.interfaces.append(PlyInterface(
+                lower_k + 1, IJ * nl + lo_layer, IJ * nl + lo_layer + 1,
+                cells[sel_lo][:, f[1]], cells[sel_up][:, f[0]]))
     return mesh
 
 

@@ -25,7 +25,7 @@ def mesh_from_scene(scene):
             elements = [max(1, math.ceil(s / m["element_size"] - 1e-9)) for s in size]
         mesh = stack_mesh(size, elements, np.broadcast_to(plies["thickness"], (n,)),
                           angles=plies["angle"], elements_through=plies["elements_through"],
-                          origin=m["origin"])
+                          origin=m["origin"], interfaces=plies["interfaces"])
     else:
         path = m["file"]
         if not os.path.isabs(path):

@@ -65,6 +65,11 @@ def _mesh_check(m, path):
             if isinstance(v, list) and len(v) != plies["count"]:
                 p.append((f"{path}.plies.{k}", f"expected one value or {plies['count']} "
                                                f"(plies.count), got {len(v)}"))
+        v = plies["interfaces"]
+        if isinstance(v, list) and len(v) != plies["count"] - 1:
+            p.append((f"{path}.plies.interfaces", f"expected one value or "
+                                                  f"{plies['count'] - 1} (plies.count − 1), "
+                                                  f"got {len(v)}"))
     return p
 
 
@@ -107,6 +112,12 @@ MESH = Section({
                                 "from x about z.", units="degree", item=Float()),
         "elements_through": ScalarOrVector(default=1, doc="Elements per ply through the "
                                            "thickness.", item=Int(ge=1)),
+        "interfaces": ScalarOrVector(default="bonded", doc="Each ply interface, bottom to "
+                                     "top (one value for all, or count − 1): \"bonded\" "
+                                     "(the plies share nodes) or \"sliding\" (each ply "
+                                     "its own nodes, penalty contact with friction: "
+                                     "[forming.plies]).",
+                                     item=Choice(("bonded", "sliding"))),
     }, "Plies of a generated stack.", optional=True),
     "orientations": SectionList(Section({
         "region": Region(doc="Element set the orientation applies to."),

@@ -27,6 +27,7 @@ import numpy as np
 
 from wcm_core import Submodel, register_submodel
 from wcm_core.errors import RunError
+from wcm_core.node_map import to_mesh_nodes
 
 from . import solver as _solver
 from .assembly import DarcyPattern
@@ -87,6 +88,9 @@ class FlowSubmodel(Submodel):
     section = "flow"
     order = 20
     schema = SCHEMA
+    #: one pressure through a stack with sliding plies: the driver gives the flow the
+    #: bonded node numbering (:mod:`wcm_core.node_map`)
+    merged_nodes = True
 
     # -- declaration and set-up ------------------------------------------------------
     def check_scene(self, mesh):
@@ -175,8 +179,8 @@ class FlowSubmodel(Submodel):
 
     def drained_nodes(self):
         """Boolean mask (n,) of the nodes whose pressure is prescribed (vents, pressure
-        inlets): where the resin drains."""
-        return self.boundary.pressure_nodes | self.boundary.vent
+        inlets): where the resin drains (on the run's mesh nodes)."""
+        return to_mesh_nodes(self.mesh, self.boundary.pressure_nodes | self.boundary.vent)
 
     def _reset_timings(self):
         self.timings = dict.fromkeys(("geometry", "assembly", "boundary", "amg_setup",

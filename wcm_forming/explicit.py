@@ -48,6 +48,7 @@ from numba import njit, prange
 from .element import element_point
 from .explicit_contact import contact_forces, tool_state
 from .histories import history_value, motion
+from .ply_kernels import ply_forces, ply_omega2_max, ply_work
 
 # status codes of run_explicit
 OK, INVERTED, NONFINITE, UNSTABLE, MAX_STEPS = 0, 1, 2, 3, 4
@@ -116,8 +117,9 @@ def element_forces(x, el, omega2, fint):
 
 @njit(cache=True)
 def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools, hist,
-                   fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel):
-    """Element and contact forces at positions x and time t (tools moved to t)."""
+                   fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel, pp):
+    """Element and contact forces at positions x and time t (tools moved to t; ``pp`` the
+    sliding ply pairs, :mod:`wcm_forming.ply_kernels`)."""
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
      pr_k1, ct_t, pr_held) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
@@ -130,6 +132,7 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
     contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
                    ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
                    tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held)
+    ply_forces(t, x, vhalf, dt_step, m_node, pp, ct_t, update_friction, fcon)
     for T in range(tool_p0.shape[0]):
         tool_force[T, 0] = tool_force[T, 1] = tool_force[T, 2] = 0.0
     for j in range(pr_node.shape[0]):
@@ -216,7 +219,7 @@ def energy_balance(st):
 
 @njit(cache=True)
 def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, tools, hist, bc,
-                 fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel, st, out_int):
+                 fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel, st, out_int, pp):
     """Advance from t to t_end; returns (status, t). See the module docstring.
 
     ``ctrl`` = (safety factor, fixed step or 0, mass damping α, energy tolerance, time
@@ -243,7 +246,7 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
         if steps >= max_steps:
             return MAX_STEPS, t
         om2 = critical_omega2(omega2, omega2_pairs, pr_tool, pr_area, pr_k0, pr_k1,
-                              tool_mode, tool_mass)
+                              tool_mode, tool_mass) + ply_omega2_max(pp)
         dt_crit = 2.0 / math.sqrt(om2) if om2 > 0 else 1e300
         dt = fixed_dt if fixed_dt > 0 else safety * dt_crit
         rest = t_end - t
@@ -288,6 +291,7 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
             for i in range(3):
                 dx = 0.5 * (dt_prev * vhalf[n, i] + dt * vnew[n, i])
                 w_con -= pr_fc[j, i] * (dx - tool_vel[T, i] * dt_avg)
+        w_con += ply_work(pp, dt_prev, dt, vhalf, vnew)
         # tools: force-controlled ones integrate their own motion, others do work
         w_tool = 0.0
         ke = 0.0
@@ -343,7 +347,8 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
         st[S_DT_MAX] = max(st[S_DT_MAX], dt)
         st[S_STEPS] += 1
         nbad, ehg_sum = compute_forces(t, dt, True, x, vhalf, m_node, el, ct, tools, hist,
-                                       fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel)
+                                       fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel,
+                                       pp)
         # failure checks: inverted elements, non-finite values, energy blow-up
         if nbad > 0:
             for e in range(jac.shape[0]):

@@ -1,4 +1,4 @@
-"""Friction laws between the stack and the rigid tools, and their kernel contract.
+"""Friction laws at the stack's interfaces (tool–ply, ply–ply) and their kernel contract.
 
 Both contact kernels (explicit :func:`wcm_forming.explicit.contact_forces`, implicit
 :func:`wcm_forming.implicit.contact_forces`) evaluate one family, a regularised
@@ -20,6 +20,17 @@ parameters, *is* a point of that family. The contract, checked when a scene is r
 A law whose parameters come from something else (a temperature, a resin state) computes
 the three numbers in its constructor. A law that cannot be written in this family needs
 its own kernel branch.
+
+The ply–ply kernels (:mod:`wcm_forming.ply_kernels`) evaluate a wider family, per side
+s ∈ {dry, wet} of the interface,
+
+    lim_s = min(max(μ_s p, c_s |v_T|), τ_max,s),   lim = (1 − w) lim_dry + w lim_wet,
+
+with c = ``film_viscosity`` η/h_film (a resin film sheared at the slip rate |v_T|, τ =
+η v/h, bounded below by Coulomb on the effective contact pressure p) and w ∈ [0, 1] the
+wet weight of the pair (:class:`WetDry`: a smooth step of the local fill factor over a
+band; 0 for every other law). :func:`kernel_table` gives that table of a law. The tool
+kernels take the Coulomb–Tresca part only and refuse the others (:func:`make_friction`).
 """
 
 from __future__ import annotations
@@ -31,7 +42,7 @@ import numpy as np
 
 from wcm_core.errors import SceneError
 from wcm_core.plugins import friction_laws
-from wcm_core.schema import Float, Section
+from wcm_core.schema import Float, Named, Section, Vector
 
 #: the attributes every friction law provides to the kernels
 KERNEL_PARAMETERS = ("coefficient", "tau_max", "stiffness_ratio")
@@ -67,6 +78,80 @@ class Frictionless(Coulomb):
 
     def __init__(self, params):
         self.coefficient, self.tau_max, self.stiffness_ratio = 0.0, np.inf, 1.0
+
+
+@friction_laws.register("viscous")
+class Viscous(Coulomb):
+    """Hydrodynamic friction of a wet interface: the resin film of thickness h sheared at
+    the slip rate v carries τ = η v / h, bounded below by Coulomb μ p on the effective
+    contact pressure and above by τ_max: |t_T| ≤ min(max(μ p, η |v_T|/h), τ_max).
+    """
+
+    parameters = Section({
+        "viscosity": Float(1e-7, "Resin viscosity η of the film (1e-7 MPa s = 0.1 Pa s).",
+                           "MPa s", gt=0),
+        "film_thickness": Float(0.01, "Thickness h of the sheared resin film.", "mm", gt=0),
+        "coefficient": Float(0.05, "Coulomb lower bound μ on the effective contact pressure.",
+                             "1", ge=0),
+        "tau_max": Float(None, "Maximal shear stress τ_max; absent: no limit.", "MPa", gt=0),
+        "stiffness_ratio": Float(1.0, "Tangential stiffness of the elastic slip, relative to "
+                                 "the normal penalty.", "1", gt=0),
+    })
+
+    def __init__(self, params):
+        super().__init__(params)
+        self.film_viscosity = params["viscosity"] / params["film_thickness"]
+
+
+def _wet_dry_check(p, path):
+    lo, hi = p["band"]
+    if not 0.0 <= lo < hi <= 1.0:
+        return [(f"{path}.band", f"expected 0 <= f_dry < f_wet <= 1, got {p['band']}")]
+    return []
+
+
+@friction_laws.register("wet-dry")
+class WetDry:
+    """The dry law where the interface is dry, the wet law where the resin has arrived:
+    lim = (1 − w) lim_dry + w lim_wet with w = 3s² − 2s³, s = (f − f_dry)/(f_wet − f_dry)
+    clipped to [0, 1], f the fill factor of the flow at the interface (registry field
+    ``fill_factor``, read every coupling step). The stick stiffness blends alike.
+    """
+
+    parameters = Section({
+        "dry": Named(friction_laws, "coulomb", "Law of the dry interface (no kernel "
+                     "branch of its own: coulomb, viscous or frictionless)."),
+        "wet": Named(friction_laws, "viscous", "Law of the wet interface."),
+        "band": Vector(2, [0.2, 0.8], "Fill factors [f_dry, f_wet] between which the law "
+                       "switches smoothly.", "1"),
+    }, check=_wet_dry_check)
+
+    def __init__(self, params):
+        self.dry = make_friction(params["dry"], "wet-dry.dry", tool=False)
+        self.wet = make_friction(params["wet"], "wet-dry.wet", tool=False)
+        if isinstance(self.dry, WetDry) or isinstance(self.wet, WetDry):
+            raise SceneError([("wet-dry", "the dry and wet laws cannot be wet-dry laws")])
+        self.band = tuple(float(b) for b in params["band"])
+        # the kernel contract of the family (the dry side's numbers)
+        self.coefficient = self.dry.coefficient
+        self.tau_max = self.dry.tau_max
+        self.stiffness_ratio = self.dry.stiffness_ratio
+
+
+def wet_weight(fill, band):
+    """Wet weight w ∈ [0, 1] of fill factors ``fill`` over ``band`` = (f_dry, f_wet):
+    the smooth step 3s² − 2s³ (slope 0 at both ends, at most 1.5/(f_wet − f_dry))."""
+    lo, hi = band
+    s = np.clip((np.asarray(fill, dtype=float) - lo) / (hi - lo), 0.0, 1.0)
+    return s * s * (3.0 - 2.0 * s)
+
+
+def kernel_table(law):
+    """The ply kernels' table of ``law``: ndarray (2, 4), rows dry and wet, columns
+    (μ, τ_max, stiffness ratio, film viscosity η/h); equal rows unless :class:`WetDry`."""
+    sides = (law.dry, law.wet) if isinstance(law, WetDry) else (law, law)
+    return np.array([[s.coefficient, s.tau_max, s.stiffness_ratio,
+                      float(getattr(s, "film_viscosity", 0.0))] for s in sides])
 
 
 def contract_problems(name, law):
@@ -112,13 +197,16 @@ _FAMILY = (". A friction law gives the kernel's regularised Coulomb–Tresca fam
 friction_laws.set_contract(_check)
 
 
-def make_friction(spec, path="tools.friction"):
+def make_friction(spec, path="tools.friction", tool=True):
     """Build the friction law of ``spec`` (``{"law": name, **parameters}``, validated).
+
+    ``tool`` True: for a tool kernel, which evaluates the Coulomb–Tresca family only.
 
     Raises
     ------
     SceneError
-        At ``path.law`` when the law breaks the kernel contract (module docstring).
+        At ``path.law`` when the law breaks the kernel contract (module docstring), or
+        is rate- or fill-dependent and meant for a tool.
     """
     cls = friction_laws.get(spec["law"])
     params = {k: v for k, v in spec.items() if k != "law"}
@@ -126,4 +214,9 @@ def make_friction(spec, path="tools.friction"):
     problems = contract_problems(spec["law"], law)
     if problems:
         raise SceneError([(f"{path}.law", problems[0] + _FAMILY)])
+    if tool and (isinstance(law, WetDry) or getattr(law, "film_viscosity", 0.0) > 0.0):
+        raise SceneError([(f"{path}.law", f"friction law '{spec['law']}' depends on the slip "
+                           "rate or the fill factor; the tool contact kernels evaluate "
+                           "Coulomb with τ_max only (coulomb, frictionless); the viscous and "
+                           "wet-dry laws work at ply interfaces ([forming.plies] friction)")])
     return law

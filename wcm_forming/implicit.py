@@ -134,6 +134,7 @@ class QuasiStatic:
         if self.fload0 is None:
             self.fload0 = self.fload.copy()
         self.fc_pairs0 = m.ct.pair_force.copy()
+        m.plies.begin_implicit()
         self.pr_p0 = m.ct.pair_pressure.copy()
         tl = m.tools_arr
         self.s0 = tl.tool_travel[self.ftools].copy()
@@ -207,6 +208,7 @@ class QuasiStatic:
                        tl.tool_tau_max, tl.tool_stiffness_ratio, self.pos1,
                        self.pos1 - self.pos0, ct.pair_traction, ct.pair_pressure,
                        ct.pair_force, m.fcon, self.kc, ct.pair_held)
+        m.plies.implicit_forces(x, self.x0, self.h, m.fcon)     # sliding ply interfaces
         return m.fint - m.fcon - self.fload, nbad == 0
 
     def tangent(self, x):
@@ -221,7 +223,9 @@ class QuasiStatic:
         data = self.pattern.data(self.ke)
         if len(self.kc):
             np.add.at(data, self.pattern.block[m.ct.pair_node].ravel(), self.kc.ravel())
-        return self.pattern.matrix(data)
+        K = self.pattern.matrix(data)
+        Kp = m.plies.stiffness(self.nn)
+        return K if Kp is None else (K + Kp).tocsr()
 
     def reference_force(self, r):
         """Force scale of the convergence test: |f_int| + |f_con| + |f_load| + |reaction|."""
@@ -322,6 +326,7 @@ class QuasiStatic:
         rel = dx[ct.pair_node] - dpos[ct.pair_tool]
         fc = 0.5 * (self.fc_pairs0 + ct.pair_force)
         st[ex.S_ECON] -= float(np.sum(fc * rel))
+        st[ex.S_ECON] += m.plies.implicit_work(dx)
         tf = np.zeros_like(tl.tool_force)
         np.add.at(tf, ct.pair_tool, ct.pair_force)
         tf0 = tl.tool_force.copy()
@@ -368,6 +373,7 @@ class QuasiStatic:
         ct.pair_traction[:], ct.pair_pressure[:], ct.pair_force[:] = (self.tt0, self.pr_p0,
                                                                       self.fc_pairs0)
         m.fint[:], m.fcon[:] = self.fint0, self.fcon0
+        m.plies.restore_implicit()
 
     # -- a coupling step ----------------------------------------------------------------
     def advance(self, t, dt, fext):

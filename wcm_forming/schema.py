@@ -16,6 +16,7 @@ from wcm_core.schema import Bool, Choice, Float, History, Int, Named, Region, Se
 
 from .contact import tool_plane, tool_region
 from .law_kernels import make_laws, material_of_elements
+from .ply_contact import PLIES
 
 
 def _forming_check(p, path):
@@ -184,6 +185,7 @@ SCHEMA = Section({
         "penalty": Float(10.0, "Penalty factor: contact stiffness per area = penalty × "
                          "tangent / element length of the touching element.", "1", gt=0),
     }, "Penalty contact."),
+    "plies": PLIES,
     "damping": Float(0.0, "Mass-proportional damping α (quasi-static runs).", "1/s", ge=0),
     "energy_tolerance": Float(0.5, "Stop when the energy balance error exceeds this fraction "
                               "of the largest energy (the signature of instability).", "1",

@@ -20,7 +20,7 @@ from wcm_core.scene import setup_warning
 from wcm_core.schema import SectionList, SectionMap, validate
 
 from . import explicit as ex
-from . import reactions, reports
+from . import ply_contact, reactions, reports
 from .contact import preload_tools
 from .coupled_step import ImplicitSkeletonMethods
 from .element import element_geometry
@@ -73,13 +73,15 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                                        mesh)
         for note in notes:
             setup_warning(self.scene, note)
-        return scene_problems(self.materials, self.tools, self.boundary, mesh) + problems
+        return (scene_problems(self.materials, self.tools, self.boundary, mesh) + problems
+                + ply_contact.scene_problems(self.scene, mesh))
 
     # -- declaration and set-up ------------------------------------------------------
     def declare(self, registry, mesh):
         super().declare(registry, mesh)
         declare_fields(registry, self.section)
         registry.require("initial_fiber_volume_content", by=self.section)
+        ply_contact.require_fields(registry, self.params["plies"], self.section)
         # the laws once, for the declarations and the set-up
         self.membrane, self.compaction = make_laws(self.materials)
         if self.materials and all(c is not None for c in self.compaction):
@@ -120,6 +122,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self.bc = build_boundary(mesh, self.boundary, table)
         self.tools_arr, self.ct = build_tools(mesh, self.tools, table, p["contact"]["penalty"])
         self.hist = table.arrays()
+        self.plies = ply_contact.PlyContact(mesh, p["plies"])   # sliding ply interfaces
         self.held = reactions.held_masks(mesh, self.boundary)
         # state
         self.x = self.X.copy()
@@ -183,7 +186,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         with self._threads():
             ex.compute_forces(t, 0.0, False, self.x, self.vhalf, self.m_node, self.el,
                               self.ct, self.tools_arr, self.hist, self.fint, self.fcon,
-                              self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel)
+                              self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel,
+                              self.plies.pp)
 
     def evaluate_forces(self, t=0.0):
         """Element and contact forces at the current positions ``x`` and time t, then
@@ -242,6 +246,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         ct.pair_penalty_start[:] = target if start else ct.pair_penalty
         ct.pair_penalty_end[:] = target
         ct.penalty_span[:] = t0, t1
+        self.plies.update_penalty(self.kdir, self.el.grad_norms, start)
 
     def _penalty_parts(self, dt):
         """Parts of the coupling step between two updates of the stiffnesses that follow
@@ -279,6 +284,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self._update_hourglass()
         self._update_penalty(t, t + dt)
         self._update_held()
+        self.plies.update_wet(self.registry)
         self._forces(t)
 
     def _update_held(self):
@@ -313,7 +319,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                     a, b, left, ctrl, self.X, self.x, self.vhalf, self.m_node, fext, self.el,
                     self.ct, self.tools_arr, self.hist, self.bc, self.fint, self.fcon,
                     self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel, self.st,
-                    out_int)
+                    out_int, self.plies.pp)
                 if status != ex.OK:
                     break
             # the time per element-step decides between one thread and several
@@ -342,6 +348,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self._end_step(dt)
 
     def _end_step(self, dt):
+        self.plies.check_slip(self.x, self.t)
         vols = self._nodal_volumes(self.x)
         self.volume_rate = (vols - self.volumes_prev) / dt
         self.volumes_prev = vols
@@ -367,7 +374,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                 self.fe, el.hg_amplitude, el.hg_force, el.hg_stiffness,
                 *(getattr(self.ct, k) for k in CONTACT_STATE),
                 *(getattr(self.tools_arr, k) for k in TOOL_STATE), self.tool_pos,
-                self.tool_vel, self.volumes_prev, self.volume_rate]
+                self.tool_vel, self.volumes_prev, self.volume_rate,
+                *self.plies.state_arrays()]
 
     def snapshot(self):
         s = {"t": self.t, "arrays": [a.copy() for a in self._state_arrays()],
@@ -402,10 +410,11 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         return reports.energy_balance_error(self)
 
     def diagnostics(self):
-        return {**reports.diagnostics(self), **reactions.columns(self)}
+        return {**reports.diagnostics(self), **reactions.columns(self),
+                **self.plies.columns(self.x)}
 
     def history_units(self):
-        return reports.HISTORY_UNITS
+        return {**reports.HISTORY_UNITS, **ply_contact.HISTORY_UNITS}
 
     def held_dofs(self):
         """Region -> boolean mask (n, 3) of its prescribed components
