@@ -217,10 +217,12 @@ class Validated(dict):
     regions: list
 
 
-def reference(schema, path="", level=2, keep=None):
+def reference(schema, path="", level=2, keep=None, _open=()):
     """Markdown reference of every key of ``schema``: key, type, default, units, meaning.
 
     ``keep(cls)`` selects which registered laws/schemes of :class:`Named` keys are listed.
+    A law whose parameters name laws of its own kind (a wet-dry friction law's dry and wet
+    laws) lists the others there, not itself again.
     """
     lines = []
     rows = []
@@ -228,29 +230,29 @@ def reference(schema, path="", level=2, keep=None):
     for k, node in schema.fields.items():
         p = _join(path, k)
         if isinstance(node, Section):
-            subs.append((p, node, "", ""))
+            subs.append((p, node, "", "", None))
         elif isinstance(node, SectionList):
-            subs.append((p, node.item, " (array of tables `[[...]]`)", node.doc))
+            subs.append((p, node.item, " (array of tables `[[...]]`)", node.doc, None))
         elif isinstance(node, SectionMap):
-            subs.append((p + ".NAME", node.item, "", node.doc))
+            subs.append((p + ".NAME", node.item, "", node.doc, None))
         else:
             rows.append(f"| `{p}` | {node.describe()} | {node.default_text()} | "
                         f"{node.units or ''} | {node.doc} |")
             if isinstance(node, Named):
                 for name, cls in node.registry.items():
-                    if keep is not None and not keep(cls):
+                    if (keep is not None and not keep(cls)) or cls in _open:
                         continue
                     params = getattr(cls, "parameters", Section({}))
                     doc = (cls.__doc__ or "").strip().splitlines()[0] if cls.__doc__ else ""
-                    subs.append((f"{p}", params, f' with {node.key} = "{name}"', doc))
+                    subs.append((f"{p}", params, f' with {node.key} = "{name}"', doc, cls))
     if schema.doc and path:
         lines.append(schema.doc + "\n")
     if rows:
         lines += ["| key | type | default | units | meaning |", "|---|---|---|---|---|", *rows, ""]
-    for p, node, extra, doc in subs:
+    for p, node, extra, doc, cls in subs:
         lines.append(f"{'#' * min(level + 1, 6)} `{p}`{extra}")
         lines.append("")
         if doc:
             lines.append(doc + "\n")
-        lines.append(reference(node, p, level + 1, keep))
+        lines.append(reference(node, p, level + 1, keep, _open + ((cls,) if cls else ())))
     return "\n".join(lines)
