@@ -215,3 +215,39 @@ def test_wet_dry_without_a_fill_factor_and_rate_laws_at_tools_are_refused():
     scene["mesh"]["plies"]["interfaces"] = ["sliding", "bonded"]
     with pytest.raises(SceneError, match="interfaces"):
         Simulation(scene)
+
+
+def test_monolithic_coupling_refuses_sliding_interfaces():
+    from wcm_coupling.cases import terzaghi_scene
+
+    scene = terzaghi_scene(scheme="monolithic", end=0.1)
+    scene["forming"] = {"integrator": "implicit"}
+    scene["mesh"]["plies"] = {"count": 2, "thickness": 5.0, "elements_through": 2,
+                              "interfaces": "sliding"}
+    with pytest.raises(SceneError, match="monolithic"):
+        Simulation(scene)
+
+
+def test_merged_registry_means_intensive_and_sums_extensive_node_fields():
+    from wcm_core.node_map import MergedRegistry
+    from wcm_core.registry import FieldRegistry
+
+    mesh = stack_mesh((1.0, 1.0), (1, 1), [1.0, 1.0], interfaces="sliding")
+    reg = FieldRegistry(mesh.n_nodes, mesh.n_elements)
+    reg.declare("coordinates", "node", (3,), "mm", "a")
+    reg.declare("volume_rate", "node", (), "mm^3/s", "a")
+    reg.declare("pressure", "node", (), "MPa", "b")
+    x = mesh.points.copy()
+    itf = mesh.interfaces[0]
+    x[itf.upper, 2] += 0.2                       # the plies separate by 0.2 mm
+    reg.publish("coordinates", x, "a")
+    reg.publish("volume_rate", np.ones(mesh.n_nodes), "a")
+    view = MergedRegistry(reg, merged_mesh(mesh).split_of)
+    m = merged_mesh(mesh).split_of
+    xm = view.read("coordinates")
+    assert np.allclose(xm[m[itf.lower], 2], 1.1)          # the mean of the two sides
+    vr = view.read("volume_rate")
+    assert vr.sum() == mesh.n_nodes and np.all(vr[m[itf.lower]] == 2.0)
+    view.publish("pressure", np.arange(view.n_nodes, dtype=float), "b")
+    p = reg.read("pressure")
+    assert np.array_equal(p[itf.lower], p[itf.upper])
