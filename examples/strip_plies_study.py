@@ -32,6 +32,7 @@ import numpy as np
 
 from wcm_core import Simulation
 from wcm_core.scene import tomllib
+from wcm_forming import explicit as ex
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 TIMES = (0.6, 1.8)
@@ -81,10 +82,16 @@ def run_case(interfaces, quick):
                 xs, prof = ply_profiles(sim, forming)
                 d = forming.diagnostics()
                 slips = [v for k, v in d.items() if k.endswith(".slip_max")]
+                p = np.asarray(sim.registry.read("pressure"))
+                xn = np.round(sim.mesh.points[:, 0], 9)
+                xu, inv = np.unique(xn, return_inverse=True)
+                p_x = np.bincount(inv, p) / np.bincount(inv)
                 res[T] = {"x": xs.tolist(), "u_x": prof.tolist(),
+                          "x_nodes": xu.tolist(), "pressure": p_x.tolist(),
                           "slip_max": max(slips) if slips else 0.0,
                           "slip_by_interface": slips}
-        print(f"  {interfaces}: t = {sim.t:.2f} s ({time.time() - t0:.0f} s)", flush=True)
+        print(f"  {interfaces}: t = {sim.t:.2f} s ({time.time() - t0:.0f} s, explicit step "
+              f"{forming.st[ex.S_DT]:.3g} s)", flush=True)
     sim.finish()
     res["wall_s"] = time.time() - t0
     return res
@@ -96,15 +103,24 @@ def plot(results, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True, constrained_layout=True)
-    for ax, T in zip(axes, TIMES):
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+    axes[1].sharey(axes[0])
+    for T, ls in zip(TIMES, ("--", "-")):
+        for case, c in (("sliding", "k"), ("bonded", "tab:gray")):
+            r = results[case][T]
+            axes[2].plot(r["x_nodes"], r["pressure"], ls, color=c, label=f"{case}, t = {T} s")
+    axes[2].set_xlabel("x along the strip (mm)")
+    axes[2].set_ylabel("resin pressure p (MPa)")
+    axes[2].set_title("pressure (mean over y, z)")
+    axes[2].legend(fontsize=8)
+    axes[2].grid(alpha=0.3)
+    for ax, T in zip(axes[:2], TIMES):
         for case, style in (("sliding", "-"), ("bonded", ":")):
             r = results[case][T]
             for k, u in enumerate(r["u_x"]):
-                ax.plot(r["x"], u, style, color=COLOURS[k],
-                        label=f"ply {k + 1} ({case})" if case == "sliding" or k == 0 else
-                        None if case == "sliding" else None)
-        ax.set_title(f"t = {T} s")
+                # thicker lines below: plies that move together stay visible
+                ax.plot(r["x"], u, style, color=COLOURS[k], lw=3.6 - 0.5 * k)
+        ax.set_title(f"u_x of each ply, t = {T} s")
         ax.set_xlabel("x along the strip (mm)")
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("in-plane displacement u_x of the ply (mm)")
@@ -132,7 +148,8 @@ def main(argv=None):
             print(f"{case:8s} t = {T} s: u_x at the vent end by ply (bottom→top) "
                   + " ".join(f"{v:.4f}" for v in u_end)
                   + f" mm; spread {max(u_end) - min(u_end):.4f} mm; largest inter-ply slip "
-                  f"{res[T]['slip_max']:.4f} mm")
+                  f"{res[T]['slip_max']:.4f} mm; pressure at the closed end "
+                  f"{res[T]['pressure'][0]:.4g} MPa")
         print(f"{case:8s} wall time {res['wall_s']:.0f} s")
     with open(os.path.join(a.out, "strip_plies.json"), "w") as fh:
         json.dump(results, fh, indent=1, default=float)

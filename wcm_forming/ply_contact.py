@@ -159,6 +159,15 @@ class PlyContact:
             self.warned = True
             warnings.warn(msg, stacklevel=2)
 
+    def springs(self, omega2_pairs, pair_node):
+        """The tool springs' ω² and nodes with the ply pairs' appended (each pair's
+        two-body ω² at both its nodes): what mass scaling must bring to the target."""
+        if not self.n_pairs:
+            return omega2_pairs, pair_node
+        pp = self.pp
+        return (np.concatenate([omega2_pairs, pp.omega2, pp.omega2]),
+                np.concatenate([pair_node, pp.lower, pp.upper]))
+
     # -- implicit ---------------------------------------------------------------------
     def begin_implicit(self):
         """Keep the step start's pair state (return mapping, work, restore)."""

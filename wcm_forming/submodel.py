@@ -200,8 +200,9 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         ms = self.params["mass_scaling"]
         if ms["type"] == "none":
             return
+        om2_pairs, pair_node = self.plies.springs(self.omega2_pairs, self.ct.pair_node)
         fac = density_factors(ms["type"], ms["target_dt"], self.params["safety_factor"],
-                              self.omega2, self.omega2_pairs, self.ct.pair_node,
+                              self.omega2, om2_pairs, pair_node,
                               self.mesh.cells, self.rho, self.vol0, self.m_node)
         if fac is None:
             return
