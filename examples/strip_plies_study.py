@@ -11,7 +11,7 @@ u_x along the strip at 0.6 s and 1.8 s.
                                          [--plot docs/img/strip_plies.png]
 
 ``--quick``: 25 elements along x and 0.1 s coupling steps (the tests' resolution; what
-docs/forming.md quotes, ~7 min per case on a busy 2-core machine). The explicit settings
+docs/forming.md quotes, 1 to 2.5 min per case on a busy 2-core machine). The explicit settings
 are those of examples/strip.toml, whose warning applies: its damping on the scaled mass
 holds the in-plane spreading back (u_x about 4 % short at τ_max = 1e-4 MPa, the
 pressure about 2× too high), for both cases alike.
