@@ -50,7 +50,11 @@ def stack_counts(mesh):
     plies = mesh["plies"]
     through = plies["elements_through"]
     nz = sum(through) if isinstance(through, list) else through * plies["count"]
-    return (nx + 1) * (ny + 1) * (nz + 1), nx * ny * nz
+    kinds = plies.get("interfaces", "bonded")
+    sliding = (kinds.count("sliding") if isinstance(kinds, list)
+               else (plies["count"] - 1) * (kinds == "sliding"))
+    # a sliding interface has its node layer twice
+    return (nx + 1) * (ny + 1) * (nz + 1 + sliding), nx * ny * nz
 
 
 def memory_bytes(nodes, elements):
