@@ -172,6 +172,9 @@ def contract_problems(name, law):
         bad.append(f"stiffness_ratio = {ratio!r} (need finite > 0)")
     if math.isinf(mu) and math.isinf(tau):
         bad.append("both μ and tau_max infinite (no limit at all)")
+    cv = getattr(law, "film_viscosity", 0.0)
+    if isinstance(cv, bool) or not isinstance(cv, numbers.Real) or not 0.0 <= cv < math.inf:
+        bad.append(f"film_viscosity = {cv!r} (need finite >= 0)")
     if bad:
         return [f"friction law '{name}' gives " + "; ".join(bad)]
     return []
