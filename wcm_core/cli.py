@@ -1,4 +1,5 @@
-"""The ``wcm`` command line: run, validate, study, reference (scene keys or registry fields).
+"""The ``wcm`` command line: run, validate, study, sweep, reference (scene keys or registry
+fields).
 
 Every subcommand ends with one of the exit codes of :data:`EXIT_CODES` and reports a
 user error as one line on stderr (``wcm: error: ...``), never a traceback;
@@ -54,9 +55,16 @@ def _parser():
                    help="the output directory holds another run: remove its files first "
                         "(otherwise the run is refused)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--checkpoint-every", metavar="N|TIME",
+                   help="write checkpoint.pkl into the output folder every N coupling steps "
+                        "(25) or every so much wall time (30s, 10min, 2h)")
+    r.add_argument("--restart", metavar="DIR",
+                   help="continue the run in DIR from its checkpoint.pkl (same scene); its "
+                        "outputs are appended to, as if the run had not stopped")
     v = sub.add_parser("validate", help="check a scene without running it", epilog=_EPILOG)
     v.add_argument("scene", help="scene TOML file")
     _study_parser(sub)
+    _sweep_parser(sub)
     f = sub.add_parser("reference", help="print the reference of all scene keys (Markdown)",
                        epilog=_EPILOG)
     f.add_argument("--fields", action="store_true",
@@ -96,6 +104,43 @@ def _study_parser(sub):
     s.add_argument("--stability", action="store_true",
                    help="the stability matrix of the scene instead (wcm_core.stability)")
     s.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _sweep_parser(sub):
+    w = sub.add_parser("sweep", help="parameter sweep: run a scene for lists of values of "
+                                     "its keys (local processes or a Dask cluster)",
+                       epilog=_EPILOG + "; a sweep exits 2 when a variant failed or was "
+                                        "refused (the others are finished)")
+    w.add_argument("scene", help="scene TOML file")
+    w.add_argument("--set", action="append", required=True, metavar="KEY=V1,V2,...",
+                   help="a scene key and its values, e.g. tools[0].friction.tau_max=1e-5,"
+                        "1e-4 (repeat for more keys)")
+    w.add_argument("--zip", action="store_true",
+                   help="pair the i-th values of every --set (default: all combinations)")
+    w.add_argument("--out", help="sweep folder (default: out/<scene name>/sweep)")
+    w.add_argument("--workers", type=int, default=2, help="local worker processes (default 2)")
+    w.add_argument("--dask", metavar="ADDRESS",
+                   help="run on this Dask scheduler (tcp://HOST:PORT; pip install -e "
+                        "'.[dask]')")
+    w.add_argument("--outputs", nargs="+", metavar="COLUMN",
+                   help="history columns whose last value is tabulated and plotted")
+    w.add_argument("--checkpoint-every", metavar="N|TIME",
+                   help="checkpoint each run (a sweep run again continues from there)")
+    w.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
+def _sweep(args, scene):
+    from .sweep import parse_set
+    from .sweep_run import run_sweep
+
+    sets = [parse_set(s) for s in args.set]
+    out = args.out or os.path.join("out", scene["scene"]["name"], "sweep")
+    rows = run_sweep(args.scene, sets, out, zip_=args.zip, workers=args.workers,
+                     dask=args.dask, outputs=args.outputs,
+                     checkpoint_every=args.checkpoint_every, progress=not args.quiet)
+    ok = sum(r["status"] == "completed" for r in rows)
+    print(f"{scene['scene']['name']}: {ok}/{len(rows)} variants completed; sweep.csv in {out}/")
+    return EXIT_DONE if ok == len(rows) else EXIT_FAILED
 
 
 def stability_columns(schemes):
@@ -211,6 +256,23 @@ def _announce_compile(scene):
         scene["coupling"]["scheme"])])
 
 
+def _restart_checkpoint(args):
+    """The checkpoint of ``--restart DIR`` (``--out``, if given, must be DIR)."""
+    from .run_control import CHECKPOINT
+
+    d = args.restart
+    if args.out and os.path.abspath(args.out) != os.path.abspath(d):
+        raise OutputError(f"--restart {d} continues the run in '{d}': leave out --out "
+                          f"(or give --out {d})")
+    if not os.path.isdir(d):
+        raise OutputError(f"--restart: '{d}' is not a folder")
+    path = os.path.join(d, CHECKPOINT)
+    if not os.path.isfile(path):
+        raise OutputError(f"--restart: no {CHECKPOINT} in '{d}' (a run writes it when "
+                          f"interrupted, or with --checkpoint-every)")
+    return path
+
+
 def _run(args):
     from .driver import Simulation
     from .scene import load_scene
@@ -219,10 +281,17 @@ def _run(args):
     _announce_compile(scene)
     if args.command == "study":
         return _study(args, scene)
+    if args.command == "sweep":
+        return _sweep(args, scene)
     out = args.out or os.path.join("out", scene["scene"]["name"])
+    restart = None
+    if getattr(args, "restart", None):
+        restart = _restart_checkpoint(args)
+        out = args.restart
     with _Signals() as sig:
         sig.sim = Simulation(scene, out_dir=out, progress=not args.quiet,
-                             overwrite=args.overwrite)
+                             overwrite=args.overwrite, restart=restart,
+                             checkpoint_every=args.checkpoint_every)
         res = sig.sim.run()
     s = res.summary
     if s["status"] == "interrupted":

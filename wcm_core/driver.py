@@ -23,17 +23,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import threads
+from .checkpoint_identity import check_identity
 from .errors import RunError, SceneError, WcmError
 from .mesh import Mesh
 from .meshbuild import check_regions, mesh_from_scene
 from .output import HistoryWriter, ProbeSet, VtkWriter
 from .output.folder import prepare_output_dir
 from .output.plots import write_plots
+from .output.resume import resume_outputs
 from .output.summary import SummaryWriter
 from .output.units import history_units
 from .plugins import coupling_schemes, load_plugins
 from .registry import FieldRegistry
-from .run_control import RunControl, _read_checkpoint
+from .run_control import RunControl, _read_checkpoint, parse_every
 from .scene import active_submodels, load_scene
 from .scheme import CouplingScheme, Sequential  # noqa: F401  (public here too)
 from .sizes import check_mesh_size, check_scene_size
@@ -87,6 +89,12 @@ def declare_core_fields(registry, mesh, fiber_volume_content=0.5, gravity=None):
         reg.declare("gravity", "global", (3,), "mm/s^2", "core", "Gravity acceleration")
         reg.publish("gravity", np.asarray(gravity, dtype=float), "core")
     return reg
+
+
+def _same_folder(checkpoint, out_dir):
+    """True when ``checkpoint`` lies in ``out_dir`` (the restart continues its outputs)."""
+    folder = os.path.dirname(os.path.abspath(checkpoint))
+    return os.path.isdir(out_dir) and os.path.samefile(folder, out_dir)
 
 
 def _checked_mesh(mesh):
@@ -154,6 +162,19 @@ class Simulation(RunControl):
     overwrite : bool
         ``out_dir`` holds another run: remove its files first (True) or refuse (False,
         ``wcm run`` without ``--overwrite``). Never a mix of two runs.
+    checkpoint_every : int or str, optional
+        Write ``checkpoint.pkl`` into ``out_dir`` every N coupling steps (``25``) or
+        every so much wall time (``"30s"``, ``"10min"``, ``"2h"``;
+        :func:`~wcm_core.run_control.parse_every`).
+
+    Notes
+    -----
+    ``restart`` with ``out_dir`` the checkpoint's own folder continues that run's
+    outputs: history.csv, coupling.csv, probes, result.pvd and the VTU files are cut back
+    to where they were at the checkpoint and appended to (``wcm run --restart DIR``), so
+    an interrupted and restarted run leaves the same files as an uninterrupted one. Into
+    another folder (or none) the outputs start at the restart state. The checkpoint must
+    be of the same resolved scene and mesh (:mod:`wcm_core.checkpoint_identity`).
 
     Raises
     ------
@@ -175,7 +196,7 @@ class Simulation(RunControl):
     """
 
     def __init__(self, scene, out_dir=None, progress=False, restart=None, mesh=None,
-                 overwrite=True):
+                 overwrite=True, checkpoint_every=None):
         load_plugins()
         self.wall0 = _time.perf_counter()
         self.scene = load_scene(scene, external_mesh=mesh is not None)
@@ -185,7 +206,15 @@ class Simulation(RunControl):
         check_regions(self.scene, self.mesh)
         th = self.scene["threads"]
         threads.configure(th["count"] or None, th["blas"] or None)
+        self._every = parse_every(checkpoint_every)
+        self._last_checkpoint = _time.perf_counter()
         state = None if restart is None else _read_checkpoint(restart)
+        if state is not None:   # of this scene and mesh, before anything is built
+            check_identity(restart, state.get("identity"), self.scene, self.mesh)
+        append = state is not None and out_dir is not None and _same_folder(restart, out_dir)
+        if append and state.get("outputs") is None:
+            raise SceneError([("", f"checkpoint '{restart}' was written without an output "
+                                   f"folder: it cannot continue the outputs of '{out_dir}'")])
         classes = active_submodels(self.scene)
         self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
         problems = [p for m in self.submodels for p in m.check_scene(self.mesh)]
@@ -219,7 +248,8 @@ class Simulation(RunControl):
         self._stop = None
         self.checkpoint_path = None
         if out_dir is not None:
-            prepare_output_dir(out_dir, overwrite)
+            if not append:
+                prepare_output_dir(out_dir, overwrite)
             if self.scene["output"]["vtu"]:
                 self._vtk = VtkWriter(out_dir, self.mesh, self.scene["output"]["vtu_interval"])
         self.history = HistoryWriter(None if out_dir is None else
@@ -228,6 +258,9 @@ class Simulation(RunControl):
                                       os.path.join(out_dir, "summary.json"), self.summary)
         if state is not None:
             self._restart(restart, state)
+        if append:
+            self.checkpoint_path = str(restart)
+            resume_outputs(self, state["outputs"])
         self._bar = None
         if progress:
             from tqdm import tqdm
@@ -235,7 +268,9 @@ class Simulation(RunControl):
             self._bar = tqdm(total=self.time["end"], unit="s", desc=self.scene["scene"]["name"],
                              bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
                                         "[{elapsed}<{remaining}]")
-        self._record()
+            self._bar.update(self.t)
+        if not append:          # a continued run's state at the checkpoint is written
+            self._record()
         self._summary.write(force=True)         # "running" from the first step on
 
     def submodel(self, name):
@@ -303,6 +338,7 @@ class Simulation(RunControl):
             self.t = self.time["end"]
         self.n_steps += 1
         self._record()
+        self._periodic_checkpoint()
         self._summary.write()
         if self._bar is not None:
             self._bar.update(dt)

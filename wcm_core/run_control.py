@@ -6,8 +6,41 @@ from __future__ import annotations
 
 import os
 import pickle
+import re
+import time as _time
 
+from .checkpoint_identity import identity
 from .errors import SceneError
+from .output.resume import output_marks
+
+#: checkpoint file in a run's folder (``wcm run --restart DIR`` reads it)
+CHECKPOINT = "checkpoint.pkl"
+_UNITS = {"s": 1.0, "sec": 1.0, "min": 60.0, "h": 3600.0}
+
+
+def parse_every(value):
+    """``--checkpoint-every``: a number of coupling steps or a wall time.
+
+    Returns ``("steps", n)`` or ``("wall", seconds)``; None stays None.
+
+    >>> parse_every("25"), parse_every("10min"), parse_every("90s"), parse_every(3)
+    (('steps', 25), ('wall', 600.0), ('wall', 90.0), ('steps', 3))
+
+    Raises
+    ------
+    SceneError
+        Not a positive whole number of steps or a time like ``30s``, ``10min``, ``2h``.
+    """
+    if value is None:
+        return None
+    text = str(value).strip()
+    m = re.fullmatch(r"(\d+(?:\.\d*)?|\.\d+)\s*(s|sec|min|h)", text)
+    if m and float(m.group(1)) > 0:
+        return "wall", float(m.group(1)) * _UNITS[m.group(2)]
+    if text.isdigit() and int(text) > 0:
+        return "steps", int(text)
+    raise SceneError([("", f"--checkpoint-every {text!r}: give a number of coupling steps "
+                           f"(25) or a wall time (30s, 10min, 2h)")])
 
 
 class RunControl:
@@ -22,9 +55,12 @@ class RunControl:
         same numbers as an uninterrupted one.
         """
         state = {"t": self.t, "n_steps": self.n_steps,
+                 "identity": identity(self.scene, self.mesh),
+                 "outputs": None if self.out_dir is None else output_marks(self),
                  "submodels": {m.section: m.snapshot() for m in self.submodels},
                  "scheme": self.scheme.snapshot(), "registry": self.registry.snapshot(),
-                 "probes_done": [sorted(p._done) for p in self.probes.probes]}
+                 "probes_done": [sorted(p._done) for p in self.probes.probes],
+                 "warm": {name: obj.warm_state() for name, obj in self._warm_parts()}}
         tmp = f"{path}.tmp"
         with open(tmp, "wb") as fh:
             pickle.dump(state, fh)
@@ -39,9 +75,35 @@ class RunControl:
         for m in self.submodels:
             m.restore(state["submodels"][m.section])
         self.scheme.restore(state["scheme"])
+        warm = state.get("warm", {})
+        for name, obj in self._warm_parts():
+            if name in warm:
+                obj.restore_warm_state(warm[name])
         for p, done in zip(self.probes.probes, state["probes_done"]):
             p._done = set(done)
         self.t, self.n_steps = state["t"], state["n_steps"]
+
+    def _periodic_checkpoint(self):
+        """Write ``checkpoint.pkl`` when ``checkpoint_every`` says so (after a step)."""
+        every = self._every
+        if every is None or self.out_dir is None or self.done:
+            return
+        kind, n = every
+        now = _time.perf_counter()
+        if (kind == "steps" and self.n_steps % n == 0) or (
+                kind == "wall" and now - self._last_checkpoint >= n):
+            self.checkpoint_path = os.path.join(self.out_dir, CHECKPOINT)
+            self.checkpoint(self.checkpoint_path)
+            self._last_checkpoint = _time.perf_counter()
+            self._summary.write(force=True)   # names the checkpoint and its step
+
+    def _warm_parts(self):
+        """(name, object) of the submodels and the scheme with ``warm_state`` /
+        ``restore_warm_state``: state a step's own snapshot leaves out on purpose
+        (solver hierarchies, Krylov starts) that a restart needs to continue bit for bit."""
+        parts = [(m.section, m) for m in self.submodels] + [("coupling", self.scheme)]
+        return [(n, o) for n, o in parts if hasattr(o, "warm_state")
+                and hasattr(o, "restore_warm_state")]
 
     # -- interruption ---------------------------------------------------------------------
     def request_stop(self, reason="interrupted"):
@@ -67,7 +129,7 @@ class RunControl:
         self.diagnostic = {"error": f"interrupted ({reason})", "type": "Interrupted",
                            "reason": reason, "t": self.t, "step": self.n_steps}
         if checkpoint and self.out_dir is not None:
-            self.checkpoint_path = os.path.join(self.out_dir, "checkpoint.pkl")
+            self.checkpoint_path = os.path.join(self.out_dir, CHECKPOINT)
             self.checkpoint(self.checkpoint_path)
         return self.finish()
 

@@ -203,10 +203,14 @@ class IQNILS(Accelerator):
         return Q, R, kept
 
     def snapshot(self):
-        return {"_steps": [(V.copy(), W.copy()) for V, W in self._steps],
-                "_V": [v.copy() for v in self._V], "_W": [w.copy() for w in self._W],
-                "_r_old": None if self._r_old is None else self._r_old.copy(),
-                "_xt_old": None if self._xt_old is None else self._xt_old.copy(),
-                "_qr": None if self._qr is None else (self._qr[0].copy(),
-                                                     self._qr[1].copy()),
+        # copies in the arrays' own memory order: V and W columns are Fortran-ordered
+        # views, and LAPACK on a C-ordered copy rounds differently (a restarted strong run
+        # drifted by 1e-15 per sub-iteration)
+        def cp(a):
+            return None if a is None else a.copy(order="K")
+
+        return {"_steps": [(cp(V), cp(W)) for V, W in self._steps],
+                "_V": [cp(v) for v in self._V], "_W": [cp(w) for w in self._W],
+                "_r_old": cp(self._r_old), "_xt_old": cp(self._xt_old),
+                "_qr": None if self._qr is None else (cp(self._qr[0]), cp(self._qr[1])),
                 "omega": self.omega}

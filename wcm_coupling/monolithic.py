@@ -493,12 +493,17 @@ class MonolithicCoupling(TwoWayCoupling):
 
     def snapshot(self):
         return {"step_index": self.step_index, "stats": dict(self.stats),
-                "dt_next": self.dt_next}
+                "dt_next": self.dt_next, "floors": self.floors,
+                "atol_scales": (self.atol_force.scale, self.atol_flow.scale)}
 
     def restore(self, state):
         self.step_index = state["step_index"]
         self.stats = dict(state["stats"])
         self.dt_next = state["dt_next"]
+        # the round-off floors and tolerance scales of the run so far: without them the
+        # restarted Newton stopped at other iterates (24 of 29 fields off by ≤ 7e-12)
+        self.floors = state.get("floors")
+        self.atol_force.scale, self.atol_flow.scale = state.get("atol_scales", (0.0, 0.0))
 
     def close(self):
         self.log.close()

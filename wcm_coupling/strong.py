@@ -292,13 +292,14 @@ class StrongCoupling(TwoWayCoupling):
     def snapshot(self):
         return {"acc": self.acc.snapshot(), "step_index": self.step_index,
                 "stats": dict(self.stats), "dt_next": self.dt_next,
-                "fill_prev": self._fill_prev}
+                "fill_prev": self._fill_prev, "atol_scale": self.atol.scale}
 
     def restore(self, state):
         self.acc.restore(state["acc"])
         self.step_index = state["step_index"]
         self.stats = dict(state["stats"])
         self.dt_next, self._fill_prev = state["dt_next"], state["fill_prev"]
+        self.atol.scale = state.get("atol_scale", 0.0)   # the tolerance's running scale
 
     def close(self):
         self.log.close()

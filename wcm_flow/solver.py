@@ -224,12 +224,31 @@ class AMGSolver:
         smooth = ("jacobi", {"omega": 4.0 / 3.0, "degree": degree})
         t0 = time.perf_counter()
         # pyamg may compact its input in place (evolution strength): give it a copy
+        self._built_from = A.copy()     # a restart rebuilds the same hierarchy from it
         self.ml = smoothed_aggregation(A.copy(), B=np.ones((A.shape[0], 1)),
                                        strength=strength, presmoother=PRE, postsmoother=POST,
                                        smooth=smooth)
         self.stats["setup_time"] += time.perf_counter() - t0
         self.stats["rebuilds"] += 1
         self.rule.reset()
+
+    def warm_state(self):
+        """The reused hierarchy as a restart rebuilds it: the matrix it was built from
+        (built under a fixed seed, the same matrix gives the same hierarchy), the strength
+        measure and the rebuild rule's reference count."""
+        return {"built_from": None if self.ml is None else self._built_from,
+                "strength": self.strength, "base": self.rule.base}
+
+    def restore_warm_state(self, state):
+        """Rebuild the hierarchy of :meth:`warm_state` (not counted as a rebuild)."""
+        self.strength = self.stats["strength"] = state["strength"]
+        if state["built_from"] is None:
+            self.ml = None
+        else:
+            n, t = self.stats["rebuilds"], self.stats["setup_time"]
+            self._build(state["built_from"])
+            self.stats["rebuilds"], self.stats["setup_time"] = n, t
+        self.rule.base = state["base"]
 
     @property
     def base_iterations(self):

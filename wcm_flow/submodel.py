@@ -492,3 +492,20 @@ class FlowSubmodel(Submodel):
         self.time_scheme.restore(state.get("time_scheme"))
         self.pressure_solve.forget_history()
         self._publish()
+
+    def warm_state(self):
+        """What a restart needs beyond :meth:`snapshot` to continue bit for bit: the CG
+        starts' step-end pressures and the reused AMG hierarchy (a step's cut-back
+        restore forgets them on purpose; a checkpoint keeps them)."""
+        ps = self.pressure_solve
+        solver = getattr(ps.solver, "warm_state", None)
+        return {"history": [(t, p.copy()) for t, p in ps._history],
+                "last": ps._last, "solver": None if solver is None else solver()}
+
+    def restore_warm_state(self, state):
+        """Undo what :meth:`restore` forgets (:meth:`warm_state`), after it."""
+        ps = self.pressure_solve
+        ps._history = [(t, p.copy()) for t, p in state["history"]]
+        ps._last = state["last"]
+        if state["solver"] is not None:
+            ps.solver.restore_warm_state(state["solver"])

@@ -417,7 +417,8 @@ class QuasiStatic:
         return {"h_next": self.h_next, "velocity": self.velocity.copy(), "s": self.s.copy(),
                 "reaction": None if self.reaction is None else self.reaction.copy(),
                 "fload_last": None if self.fload_last is None else self.fload_last.copy(),
-                "stats": dict(self.stats)}
+                "stats": dict(self.stats), "atol_scale": self.atol.scale, "floor": self.floor,
+                "tool_fluid": self.tool_fluid.copy()}
 
     def restore(self, s):
         self.h_next = s["h_next"]
@@ -426,6 +427,12 @@ class QuasiStatic:
         self.reaction = None if s["reaction"] is None else s["reaction"].copy()
         self.fload_last = None if s["fload_last"] is None else s["fload_last"].copy()
         self.stats = dict(s["stats"])
+        # the tolerance's running scale and round-off floor: a restart that forgot them
+        # ended Newton at other iterates (bitwise restart, docs/reliability.md)
+        self.atol.scale = s.get("atol_scale", 0.0)
+        self.floor = s.get("floor")
+        if "tool_fluid" in s:
+            self.tool_fluid = s["tool_fluid"].copy()
 
     def summary(self):
         s = dict(self.stats)

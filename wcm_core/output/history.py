@@ -100,6 +100,29 @@ class HistoryWriter:
             return {c: np.array([]) for c in self.columns}
         return read_csv(self.path)
 
+    def resume(self, n_rows):
+        """Continue the file with its first ``n_rows`` rows (a restart: later rows and a
+        half-written last line go); the header is the file's."""
+        try:
+            with open(self.path, newline="") as fh:
+                lines = fh.read().split("\n")
+        except OSError as exc:
+            from ..errors import OutputError
+
+            raise OutputError(f"cannot resume '{self.path}': {exc.strerror or exc}") from None
+        if len(lines) < n_rows + 1 or (n_rows and len(lines) == n_rows + 1):
+            from ..errors import OutputError
+
+            raise OutputError(f"'{self.path}' has fewer rows than when the checkpoint was "
+                              f"written ({n_rows}): not the checkpointed run's history")
+        self.columns = lines[0].split(",") if lines[0] else []
+        tmp = self.path + ".tmp"
+        with open(tmp, "w") as fh:
+            fh.write("".join(line + "\n" for line in lines[:n_rows + 1]))
+        os.replace(tmp, self.path)
+        self.n_rows = n_rows
+        self._fh = open(self.path, "a")
+
     def close(self):
         if self._fh is not None:
             self._fh.close()

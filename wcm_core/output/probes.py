@@ -77,8 +77,9 @@ class Probe:
         self.times = sorted(spec["times"])
         self._done = set()
         self.fields = list(spec["fields"])
-        self.rows = []
+        self.rows = []             # samples not yet written (all of them without a folder)
         self._written = 0
+        self.path = None           # probes/NAME.csv once started
         self.columns = None
         self.units = {}            # column -> unit of its field (after the first sample)
         if spec["frame"] == "reference":
@@ -148,18 +149,38 @@ class Probe:
 
     def write(self, out_dir):
         """Append the samples not yet written to probes/NAME.csv (flushed: readable after
-        a failure; the file is started anew by the first write of a run)."""
-        if len(self.rows) <= self._written:
+        a failure; the file is started anew by the first write of a run). Written samples
+        leave memory (a long run's probes do not grow it); :meth:`arrays` reads them back.
+        Values with 17 digits: what is read back is what was sampled."""
+        if not self.rows:
             return
         path = os.path.join(out_dir, f"{self.name}.csv")
-        with open(path, "w" if self._written == 0 else "a") as fh:
-            if self._written == 0:
+        with open(path, "a" if self.path else "w") as fh:
+            if not self.path:
                 fh.write(",".join(self.columns) + "\n")
-            np.savetxt(fh, np.vstack(self.rows[self._written:]), delimiter=",", fmt="%.12g")
-        self._written = len(self.rows)
+            np.savetxt(fh, np.vstack(self.rows), delimiter=",", fmt="%.17g")
+        self.path = path
+        self._written += len(self.rows)
+        self.rows = []
+
+    def resume(self, path):
+        """Append to ``path`` (a restart; None: the file starts anew)."""
+        self.path, self.rows = path, []
+        if path is not None:
+            with open(path) as fh:
+                self.columns = fh.readline().strip().split(",")
 
     def arrays(self):
-        """Dict column -> array over all samples written so far."""
+        """Dict column -> array over all samples so far (read back from the file)."""
+        if self.path is not None:
+            from .history import read_csv
+
+            data = read_csv(self.path)
+            if self.rows:
+                extra = np.vstack(self.rows)
+                data = {c: np.concatenate([data[c], extra[:, i]])
+                        for i, c in enumerate(self.columns)}
+            return data
         if not self.rows:
             return {}
         a = np.vstack(self.rows)

@@ -26,6 +26,17 @@ class VtkWriter:
         self._last = None
         os.makedirs(self.dir, exist_ok=True)
 
+    def resume(self, entries, last):
+        """Continue after ``entries`` (a restart): later VTU files of the folder go."""
+        import glob
+
+        self.entries, self._last = [tuple(e) for e in entries], last
+        keep = {os.path.join(os.path.dirname(self.pvd), f) for _, f in self.entries}
+        for f in glob.glob(os.path.join(glob.escape(self.dir), "step_*.vtu")):
+            if f not in keep:
+                os.remove(f)
+        write_pvd(self.pvd, self.entries)
+
     def due(self, t, final=False, tol=1e-12):
         return (self._last is None or final or self.interval == 0.0
                 or t >= self._last + self.interval - tol)
