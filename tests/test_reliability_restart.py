@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 import pytest
-
 from scene_text import example_variant, write_scene
+
 from wcm_core import SceneError, Simulation
 from wcm_core.cli import main
 from wcm_core.run_control import parse_every
@@ -32,6 +32,14 @@ CASES = {
     "strong-implicit": ("squeeze.toml", {"end = 2.0": "end = 0.3",
                                          'scheme = "monolithic"': 'scheme = "strong"'}),
     "monolithic": ("infiltration.toml", {"end = 15.0 ": "end = 0.8 "}),
+    # the reused AMG hierarchies: the forming's, the flow's, the monolithic block solver's
+    "strong-implicit-amg": ("squeeze.toml", {
+        "end = 2.0": "end = 0.3", 'scheme = "monolithic"': 'scheme = "strong"',
+        'integrator = "implicit"': 'integrator = "implicit"\nimplicit = { solver = "amg" }',
+        'solver = { kind = "direct" }': 'solver = { kind = "amg" }'}),
+    "monolithic-block-amg": ("squeeze.toml", {
+        "end = 2.0": "end = 0.3",
+        'scheme = "monolithic"': 'scheme = "monolithic"\nnewton = { direct_max_dofs = 1 }'}),
 }
 
 

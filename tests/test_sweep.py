@@ -7,8 +7,8 @@ import os
 
 import numpy as np
 import pytest
-
 from scene_text import example_variant, write_scene
+
 from wcm_core import SceneError
 from wcm_core.cli import main
 from wcm_core.sweep import parse_set, set_key, variants

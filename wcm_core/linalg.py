@@ -147,6 +147,19 @@ def swap_fine_matrix(ml, A, pre, post):
     change_smoothers(ml, pre, post)
 
 
+def prime_coarse_solve(ml):
+    """Factor the coarsest level of ``ml`` now, as its first V-cycle would.
+
+    pyamg's ``splu`` coarse solver factors the coarsest matrix at its first call and keeps
+    that factorisation: in a one-level hierarchy whose (fine = coarse) matrix is swapped
+    the V-cycle then solves with the LU of the matrix of the first solve after the build.
+    A restart that rebuilds the hierarchy primes it on the matrix it was built from, so
+    the continued run keeps the same (stale) factorisation as the uninterrupted one.
+    """
+    last = ml.levels[-1].A
+    ml.coarse_solver(last, np.zeros(last.shape[0], dtype=last.dtype))
+
+
 class RebuildRule:
     """When a reused hierarchy is stale: a solve needing more than ``factor`` times the
     iterations of the first solve after the last build.
@@ -231,6 +244,7 @@ class ReusedAMG:
         from pyamg.relaxation.smoothing import change_smoothers
 
         B = None if near_null is None else near_null()
+        self._built_from = (K.copy(), B, symmetric)     # what a restart rebuilds from
         self.ml = smoothed_aggregation(K, B=B, symmetry="hermitian" if symmetric
                                        else "nonsymmetric", strength=self.strength,
                                        presmoother=self.pre, postsmoother=self.post,
@@ -247,6 +261,26 @@ class ReusedAMG:
         self.key = (K.shape[0], symmetric)
         self.rule.reset()
         self.stats["builds"] += 1
+
+    def warm_state(self):
+        """The reused hierarchy as a restart rebuilds it: the matrix, near-null space and
+        symmetry it was built from (under a fixed seed the same inputs give the same
+        hierarchy) and the rebuild rule's reference count; None without a hierarchy."""
+        if self.ml is None:
+            return None
+        return {"built_from": self._built_from, "base": self.rule.base}
+
+    def restore_warm_state(self, state):
+        """Rebuild the hierarchy of :meth:`warm_state` (not counted as a build)."""
+        if state is None:
+            self.ml = None
+            return
+        K, B, symmetric = state["built_from"]
+        builds = self.stats["builds"]
+        self._build(K, None if B is None else (lambda: B), symmetric)
+        prime_coarse_solve(self.ml)
+        self.stats["builds"] = builds
+        self.rule.base = state["base"]
 
     def _coarse_regular(self):
         """Make the coarsest level solvable: an aggregate with fewer free components than
@@ -332,5 +366,6 @@ class ReusedAMG:
         return x, its
 
 
-__all__ = ["SMOOTHERS", "RebuildRule", "ReusedAMG", "rigid_modes", "shifted_direct_solve",
-           "smoothed_aggregation", "static_pivot_solve", "swap_fine_matrix"]
+__all__ = ["SMOOTHERS", "RebuildRule", "ReusedAMG", "prime_coarse_solve", "rigid_modes",
+           "shifted_direct_solve", "smoothed_aggregation", "static_pivot_solve",
+           "swap_fine_matrix"]

@@ -21,7 +21,7 @@ import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError
 from wcm_core.krylov import vcycle
-from wcm_core.linalg import RebuildRule, smoothed_aggregation, swap_fine_matrix
+from wcm_core.linalg import RebuildRule, prime_coarse_solve, smoothed_aggregation, swap_fine_matrix
 
 #: pyamg's smoothed-aggregation default smoothers, set again after a fine-level swap
 _SMOOTHER = ("gauss_seidel", {"sweep": "symmetric"})
@@ -72,12 +72,33 @@ class BlockSolver:
 
     def _build(self, Kff, S, modes, nt):
         B = np.vstack([modes(), np.zeros((nt, 6))])
+        self._built_from = (Kff.copy(), S.copy(), B)    # what a restart rebuilds from
         self.mk = smoothed_aggregation(Kff, B=B, symmetry="nonsymmetric")
         # pyamg may compact its input in place (evolution strength): give it a copy
         self.ms = smoothed_aggregation(S.copy(), strength=self.schur_strength)
         self.key = (Kff.shape[0], S.shape[0])
         self.rule.reset()
         self.stats["builds"] += 1
+
+    def warm_state(self):
+        """The reused hierarchies as a restart rebuilds them (the matrices and modes they
+        were built from, the rebuild rule's count); None without them."""
+        if self.mk is None:
+            return None
+        return {"built_from": self._built_from, "base": self.rule.base}
+
+    def restore_warm_state(self, state):
+        """Rebuild the hierarchies of :meth:`warm_state` (not counted as a build)."""
+        if state is None:
+            self.mk = None
+            return
+        Kff, S, B = state["built_from"]
+        builds = self.stats["builds"]
+        self._build(Kff, S, lambda: B[:Kff.shape[0]], B.shape[0] - Kff.shape[0])
+        prime_coarse_solve(self.mk)
+        prime_coarse_solve(self.ms)
+        self.stats["builds"] = builds
+        self.rule.base = state["base"]
 
     @property
     def factor(self):

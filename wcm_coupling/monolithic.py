@@ -443,12 +443,16 @@ class MonolithicCoupling(TwoWayCoupling):
         self.registry.publish("tool_fluid_force", fluid, "coupling")
         return self.skeleton.tool_residual(), sp.csr_matrix(np.array(rows))
 
-    def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu, nt=0):
+    def _block_gmres_solver(self):
         if self._block is None:
             self._block = BlockSolver(self.params["newton"]["krylov_rtol"],
                                       reuse=self.reuse_block_hierarchy,
                                       schur_strength=self.block_schur_strength)
-        sol, its = self._block.solve(Kff, G, Gt, App, J, rhs, lambda: rigid_modes(x)[fu], nt)
+        return self._block
+
+    def _block_gmres(self, Kff, G, Gt, App, J, rhs, x, fu, nt=0):
+        sol, its = self._block_gmres_solver().solve(Kff, G, Gt, App, J, rhs,
+                                                    lambda: rigid_modes(x)[fu], nt)
         st = self._block.stats
         self.stats["krylov_iterations"] = self.stats.get("krylov_iterations", 0) + its
         self.stats["max_krylov_iterations"] = max(self.stats.get("max_krylov_iterations", 0),
@@ -504,6 +508,14 @@ class MonolithicCoupling(TwoWayCoupling):
         # restarted Newton stopped at other iterates (24 of 29 fields off by ≤ 7e-12)
         self.floors = state.get("floors")
         self.atol_force.scale, self.atol_flow.scale = state.get("atol_scales", (0.0, 0.0))
+
+    def warm_state(self):
+        """The block preconditioner's reused hierarchies, for a bitwise restart."""
+        return None if self._block is None else self._block.warm_state()
+
+    def restore_warm_state(self, state):
+        if state is not None:
+            self._block_gmres_solver().restore_warm_state(state)
 
     def close(self):
         self.log.close()

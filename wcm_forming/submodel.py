@@ -392,6 +392,14 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self._nodal_volumes(self.x)
         publish_fields(self)
 
+    def warm_state(self):
+        """The implicit solver's reused AMG hierarchy (a bitwise restart rebuilds it)."""
+        return None if self.implicit is None else self.implicit.solver.amg.warm_state()
+
+    def restore_warm_state(self, state):
+        if state is not None and self.implicit is not None:
+            self.implicit.solver.amg.restore_warm_state(state)
+
     # -- reports ----------------------------------------------------------------------
     def energies(self):
         """Energies and works so far (see :func:`wcm_forming.reports.energies`)."""
