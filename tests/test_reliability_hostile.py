@@ -76,3 +76,45 @@ def test_cli_validate_never_tracebacks(capsys, data):
         os.unlink(fh.name)
     err = capsys.readouterr().err
     assert code in (0, 1) and "Traceback" not in err
+
+
+# -- checkpoints and sweep specifications (restart, wcm sweep) ----------------------------
+_pickles = st.one_of(
+    st.binary(max_size=300),
+    values.map(lambda v: __import__("pickle").dumps(v)),      # a pickle of something else
+    st.binary(min_size=1, max_size=200).map(
+        lambda b: __import__("pickle").dumps({"t": 0.0})[:len(b) % 12 + 1]))    # truncated
+
+
+@FAST
+@given(_pickles)
+def test_any_checkpoint_file_read_or_refused(data):
+    from wcm_core.run_control import _read_checkpoint
+
+    with tempfile.NamedTemporaryFile("wb", suffix=".pkl", delete=False) as fh:
+        fh.write(data)
+    try:
+        _read_checkpoint(fh.name)
+        raise AssertionError("garbage accepted as a checkpoint")
+    except SceneError as exc:
+        assert fh.name in str(exc) and "\n" not in str(exc)
+    finally:
+        os.unlink(fh.name)
+
+
+@FAST
+@given(st.text(max_size=60))
+def test_any_sweep_set_parsed_or_refused(spec):
+    from wcm_core.sweep import parse_set, set_key
+
+    try:
+        key, vals = parse_set(spec)
+    except SceneError as exc:
+        assert "--set" in str(exc)
+        return
+    assert vals and key
+    for v in vals:
+        try:
+            set_key({"tools": [{}]}, key, v)
+        except SceneError as exc:
+            assert exc.keys == [key]

@@ -143,3 +143,21 @@ def test_checkpoint_of_another_mesh_or_material_is_refused(tmp_path):
     # how far it runs may change
     longer = write_scene(tmp_path, base.replace("end = 0.2 ", "end = 0.3 "), "l.toml")
     assert Simulation(longer, restart=path).run().summary["status"] == "completed"
+
+
+def test_probe_samples_and_subiteration_logs_leave_memory(tmp_path):
+    """A long run's probes and coupling log do not grow its memory: written samples are
+    read back from probes/NAME.csv, exactly (17 digits), and the log keeps a tail."""
+    text = example_variant(*CASES["strong-implicit"]).replace("times = [", "every = [")
+    text = "\n".join(line for line in text.splitlines() if not line.startswith("every = ["))
+    scene = write_scene(tmp_path, text, "probe.toml")
+    sim = Simulation(scene, out_dir=str(tmp_path / "o"))
+    sim.scheme.log.rows = sim.scheme.log.rows.__class__(maxlen=5)
+    res = sim.run()
+    assert all(not p.rows for p in sim.probes.probes)          # every step sampled, none kept
+    mem = Simulation(scene).run()                              # in memory: the same values
+    for name, cols in mem.probes.items():
+        assert len(np.unique(cols["t"])) == res.summary["coupling_steps"] + 1
+        for c, v in cols.items():
+            assert np.array_equal(v, res.probes[name][c]), (name, c)
+    assert len(sim.scheme.log.rows) == 5

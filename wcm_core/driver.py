@@ -247,6 +247,8 @@ class Simulation(RunControl):
         self._vtk = None
         self._stop = None
         self.checkpoint_path = None
+        self.checkpoint_at = None        # {"step", "t"} of the last checkpoint written
+        self.restarted_from = None
         if out_dir is not None:
             if not append:
                 prepare_output_dir(out_dir, overwrite)
@@ -260,6 +262,7 @@ class Simulation(RunControl):
             self._restart(restart, state)
         if append:
             self.checkpoint_path = str(restart)
+            self.checkpoint_at = {"step": self.n_steps, "t": self.t}
             resume_outputs(self, state["outputs"])
         self._bar = None
         if progress:
@@ -387,6 +390,8 @@ class Simulation(RunControl):
             "end_time": self.time["end"],
             "coupling_steps": self.n_steps,
             "checkpoint": self.checkpoint_path,
+            "checkpoint_at": self.checkpoint_at,
+            "restarted_from": self.restarted_from,
             "estimate": self.size,
             "wall_time_s": _time.perf_counter() - self.wall0,
             "active_submodels": [m.section for m in self.submodels],

@@ -65,6 +65,7 @@ class RunControl:
         with open(tmp, "wb") as fh:
             pickle.dump(state, fh)
         os.replace(tmp, path)
+        self.checkpoint_at = {"step": self.n_steps, "t": self.t}
 
     def _restart(self, path, state):
         names = {m.section for m in self.submodels}
@@ -82,6 +83,7 @@ class RunControl:
         for p, done in zip(self.probes.probes, state["probes_done"]):
             p._done = set(done)
         self.t, self.n_steps = state["t"], state["n_steps"]
+        self.restarted_from = {"checkpoint": str(path), "step": self.n_steps, "t": self.t}
 
     def _periodic_checkpoint(self):
         """Write ``checkpoint.pkl`` when ``checkpoint_every`` says so (after a step)."""
@@ -134,9 +136,27 @@ class RunControl:
         return self.finish()
 
 
+#: what every checkpoint holds
+_REQUIRED = ("t", "n_steps", "submodels", "scheme", "registry", "probes_done")
+
+
 def _read_checkpoint(path):
+    """The state in ``path``, or one SceneError naming the file.
+
+    A checkpoint is a pickle: load only checkpoints you wrote (unpickling runs code).
+    Any unpickling failure (garbage, a truncated file, another program's pickle) is
+    reported as a file that cannot be read, never as a traceback.
+    """
     try:
         with open(path, "rb") as fh:
-            return pickle.load(fh)
-    except (OSError, pickle.UnpicklingError, EOFError) as exc:
-        raise SceneError([("", f"checkpoint '{path}' cannot be read: {exc}")]) from None
+            state = pickle.load(fh)
+    except OSError as exc:
+        raise SceneError([("", f"checkpoint '{path}' cannot be read: "
+                               f"{exc.strerror or exc}")]) from None
+    except Exception as exc:   # noqa: BLE001  (unpickling garbage raises anything)
+        raise SceneError([("", f"checkpoint '{path}' cannot be read: not a wcm checkpoint "
+                               f"({type(exc).__name__}: {str(exc)[:80]})")]) from None
+    if not isinstance(state, dict) or any(k not in state for k in _REQUIRED):
+        raise SceneError([("", f"checkpoint '{path}' cannot be read: not a wcm checkpoint "
+                               f"(a pickle of something else)")])
+    return state
