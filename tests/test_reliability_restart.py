@@ -161,3 +161,14 @@ def test_probe_samples_and_subiteration_logs_leave_memory(tmp_path):
         for c, v in cols.items():
             assert np.array_equal(v, res.probes[name][c]), (name, c)
     assert len(sim.scheme.log.rows) == 5
+
+
+def test_checkpoint_every_wall_time(tmp_path):
+    scene = _scene(tmp_path, "explicit")
+    sim = Simulation(scene, out_dir=str(tmp_path / "o"), checkpoint_every="0.001s")
+    sim.step()
+    time.sleep(0.01)
+    sim.step()
+    sim.close()
+    assert sim.checkpoint_at == {"step": 2, "t": sim.t}
+    assert (tmp_path / "o" / "checkpoint.pkl").exists()

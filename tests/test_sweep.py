@@ -83,3 +83,14 @@ def test_dask_local_cluster_gives_the_local_results(tmp_path):
     h = [np.loadtxt(tmp_path / d / "case_002" / "history.csv", delimiter=",", skiprows=1)
          for d in ("local", "dask")]
     assert np.array_equal(h[0], h[1])
+
+
+def test_a_folder_of_another_variant_is_not_taken_for_this_one(tmp_path):
+    scene = write_scene(tmp_path, example_variant(*SCENE))
+    out = str(tmp_path / "sw")
+    first = run_sweep(scene, [("preform.fiber_volume_content", [0.45])], out, workers=1,
+                      progress=False)
+    other = run_sweep(scene, [("preform.fiber_volume_content", [0.5])], out, workers=1,
+                      progress=False)
+    assert other[0].get("resumed") == ""            # case_000 held 0.45: run anew
+    assert float(other[0][FORCE]) > float(first[0][FORCE])

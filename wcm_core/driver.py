@@ -23,7 +23,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import threads
-from .checkpoint_identity import check_identity
 from .errors import RunError, SceneError, WcmError
 from .mesh import Mesh
 from .meshbuild import check_regions, mesh_from_scene
@@ -35,7 +34,7 @@ from .output.summary import SummaryWriter
 from .output.units import history_units
 from .plugins import coupling_schemes, load_plugins
 from .registry import FieldRegistry
-from .run_control import RunControl, _read_checkpoint, parse_every
+from .run_control import RunControl, parse_every, read_restart
 from .scene import active_submodels, load_scene
 from .scheme import CouplingScheme, Sequential  # noqa: F401  (public here too)
 from .sizes import check_mesh_size, check_scene_size
@@ -89,12 +88,6 @@ def declare_core_fields(registry, mesh, fiber_volume_content=0.5, gravity=None):
         reg.declare("gravity", "global", (3,), "mm/s^2", "core", "Gravity acceleration")
         reg.publish("gravity", np.asarray(gravity, dtype=float), "core")
     return reg
-
-
-def _same_folder(checkpoint, out_dir):
-    """True when ``checkpoint`` lies in ``out_dir`` (the restart continues its outputs)."""
-    folder = os.path.dirname(os.path.abspath(checkpoint))
-    return os.path.isdir(out_dir) and os.path.samefile(folder, out_dir)
 
 
 def _checked_mesh(mesh):
@@ -208,13 +201,7 @@ class Simulation(RunControl):
         threads.configure(th["count"] or None, th["blas"] or None)
         self._every = parse_every(checkpoint_every)
         self._last_checkpoint = _time.perf_counter()
-        state = None if restart is None else _read_checkpoint(restart)
-        if state is not None:   # of this scene and mesh, before anything is built
-            check_identity(restart, state.get("identity"), self.scene, self.mesh)
-        append = state is not None and out_dir is not None and _same_folder(restart, out_dir)
-        if append and state.get("outputs") is None:
-            raise SceneError([("", f"checkpoint '{restart}' was written without an output "
-                                   f"folder: it cannot continue the outputs of '{out_dir}'")])
+        state, append = read_restart(restart, out_dir, self.scene, self.mesh)
         classes = active_submodels(self.scene)
         self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
         problems = [p for m in self.submodels for p in m.check_scene(self.mesh)]

@@ -9,7 +9,7 @@ import pickle
 import re
 import time as _time
 
-from .checkpoint_identity import identity
+from .checkpoint_identity import check_identity, identity
 from .errors import SceneError
 from .output.resume import output_marks
 
@@ -134,6 +134,22 @@ class RunControl:
             self.checkpoint_path = os.path.join(self.out_dir, CHECKPOINT)
             self.checkpoint(self.checkpoint_path)
         return self.finish()
+
+
+def read_restart(restart, out_dir, scene, mesh):
+    """The checkpoint ``restart`` checked against ``scene`` and ``mesh``, and whether the
+    run continues the outputs of ``out_dir`` (the checkpoint lies in it); (None, False)
+    without a restart."""
+    if restart is None:
+        return None, False
+    state = _read_checkpoint(restart)
+    check_identity(restart, state.get("identity"), scene, mesh)    # before anything is built
+    append = (out_dir is not None and os.path.isdir(out_dir) and os.path.samefile(
+        os.path.dirname(os.path.abspath(restart)), out_dir))
+    if append and state.get("outputs") is None:
+        raise SceneError([("", f"checkpoint '{restart}' was written without an output "
+                               f"folder: it cannot continue the outputs of '{out_dir}'")])
+    return state, append
 
 
 #: what every checkpoint holds

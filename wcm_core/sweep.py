@@ -147,20 +147,18 @@ def run_case(task):
     summary = os.path.join(out, "summary.json")
     t0 = time.perf_counter()
     try:
-        if os.path.exists(summary):
-            with open(summary) as fh:
-                s = json.load(fh)
-            if s.get("status") == "completed":      # resumed sweep: done before
-                return {**row, **_row_of(s, out, task["outputs"]), "resumed": "kept"}
+        raw = copy.deepcopy(task["scene"])
+        for k, v in task["values"].items():
+            set_key(raw, k, v)
+        earlier = _earlier_run(summary, raw)        # this variant's, in a resumed sweep
+        if earlier is not None and earlier.get("status") == "completed":
+            return {**row, **_row_of(earlier, out, task["outputs"]), "resumed": "kept"}
         ck = os.path.join(out, CHECKPOINT)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            raw = copy.deepcopy(task["scene"])
-            for k, v in task["values"].items():
-                set_key(raw, k, v)
             scene = load_scene(raw)
             scene.path = task["path"]        # relative mesh files: the scene's folder
-            restart = ck if os.path.exists(ck) and os.path.exists(summary) else None
+            restart = ck if earlier is not None and os.path.exists(ck) else None
             sim = Simulation(scene, out_dir=out, restart=restart, overwrite=True,
                              checkpoint_every=task.get("checkpoint_every"))
             res = sim.run()
@@ -171,6 +169,23 @@ def run_case(task):
     except (RunError, WcmError, OSError, MemoryError, ValueError, ArithmeticError) as exc:
         return {**row, "status": "failed", "message": str(exc).replace("\n", "; "),
                 "wall_s": time.perf_counter() - t0}
+
+
+def _earlier_run(summary, raw):
+    """The summary in a variant's folder if it is of this very variant (its ``inputs``
+    echo the same scene), else None: a folder of another sweep is run anew."""
+    from .output.summary import _clean
+
+    if not os.path.exists(summary):
+        return None
+    try:
+        with open(summary) as fh:
+            s = json.load(fh)
+    except (OSError, ValueError):
+        return None
+    same = json.dumps(s.get("inputs"), sort_keys=True) == json.dumps(_clean(raw),
+                                                                       sort_keys=True)
+    return s if same else None
 
 
 def _row_of(summary, out, outputs):
