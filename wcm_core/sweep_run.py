@@ -210,10 +210,11 @@ def plot_sweep(path, rows, keys, outputs):
                     label=_label(dict(g)) or None)
         ax.set_xlabel(keys[0])
         u = lookup(c.split(".", 1)[-1])
-        ax.set_ylabel(f"{c} at the end" + (f" ({u})" if u not in (UNKNOWN, "1") else ""))
+        ax.set_ylabel(c + (f" ({u})" if u not in (UNKNOWN, "1") else ""))
         if logx:
             ax.set_xscale("log")
         if len(groups) > 1:
             ax.legend(fontsize=7)
+    fig.suptitle("last value of each variant's history.csv", fontsize=10)
     fig.savefig(path, dpi=110)
     plt.close(fig)
