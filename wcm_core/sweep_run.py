@@ -131,12 +131,20 @@ def run_sweep(scene_path, sets, out, zip_=False, workers=2, dask=None, outputs=N
             print(f"[{len(rows)}/{len(tasks)}] {row['case']} ({vals}): {row['status']}{msg}",
                   file=sys.stderr)
 
-    if dask is not None:
-        _dask(tasks, dask, report)
-    else:
-        _local(tasks, workers, report)
-    ordered = [rows[t["case"]] for t in tasks]
     keys = [k for k, _ in sets]
+    try:
+        if dask is not None:
+            _dask(tasks, dask, report)
+        else:
+            _local(tasks, workers, report)
+    except KeyboardInterrupt:      # Ctrl-C: the table of what finished, then stop
+        left = [{"case": t["case"], **t["values"], "status": "interrupted",
+                 "message": "the sweep was interrupted; run it again to continue"}
+                for t in tasks if t["case"] not in rows]
+        done = [rows[t["case"]] for t in tasks if t["case"] in rows]
+        write_table(os.path.join(out, "sweep.csv"), done + left, keys, list(outputs or []))
+        raise
+    ordered = [rows[t["case"]] for t in tasks]
     outputs = list(outputs or []) or _default_outputs(ordered, tasks)
     if outputs and not tasks[0]["outputs"]:       # read the default columns afterwards
         ordered = [_with_outputs(r, t, outputs) for r, t in zip(ordered, tasks)]
