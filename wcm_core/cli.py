@@ -135,9 +135,14 @@ def _sweep(args, scene):
 
     sets = [parse_set(s) for s in args.set]
     out = args.out or os.path.join("out", scene["scene"]["name"], "sweep")
-    rows = run_sweep(args.scene, sets, out, zip_=args.zip, workers=args.workers,
-                     dask=args.dask, outputs=args.outputs,
-                     checkpoint_every=args.checkpoint_every, progress=not args.quiet)
+    try:
+        rows = run_sweep(args.scene, sets, out, zip_=args.zip, workers=args.workers,
+                         dask=args.dask, outputs=args.outputs,
+                         checkpoint_every=args.checkpoint_every, progress=not args.quiet)
+    except KeyboardInterrupt:
+        print(f"wcm: sweep interrupted; {out}/sweep.csv lists the finished variants; run "
+              f"the same command again to continue", file=sys.stderr)
+        return EXIT_INTERRUPTED
     ok = sum(r["status"] == "completed" for r in rows)
     print(f"{scene['scene']['name']}: {ok}/{len(rows)} variants completed; sweep.csv in {out}/")
     return EXIT_DONE if ok == len(rows) else EXIT_FAILED

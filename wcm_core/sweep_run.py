@@ -128,6 +128,7 @@ def run_sweep(scene_path, sets, out, zip_=False, workers=2, dask=None, outputs=N
         if progress:
             vals = _label({k: row[k] for k, _ in sets})
             msg = f": {row['message'][:120]}" if row["status"] != "completed" else ""
+            msg += f" ({row['resumed']})" if row.get("resumed") else ""
             print(f"[{len(rows)}/{len(tasks)}] {row['case']} ({vals}): {row['status']}{msg}",
                   file=sys.stderr)
 
@@ -181,8 +182,11 @@ def _with_outputs(row, task, outputs):
 
 
 def write_table(path, rows, keys, outputs):
-    """sweep.csv: case, the swept keys, status, t, steps, wall time, outputs, message."""
-    cols = ["case", *keys, "status", "t", "coupling_steps", "wall_s", *outputs, "message"]
+    """sweep.csv: case, the swept keys, status, resumed (``kept``: completed before,
+    ``restarted``: continued from its checkpoint), t, steps, wall time, outputs,
+    message."""
+    cols = ["case", *keys, "status", "resumed", "t", "coupling_steps", "wall_s", *outputs,
+            "message"]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(cols)
