@@ -84,6 +84,27 @@ def test_killed_after_a_checkpoint_and_restarted_is_the_uninterrupted_run(tmp_pa
             assert np.array_equal(v, res.probes[p][c]), (p, c)
 
 
+@pytest.mark.parametrize("case", ["explicit", "strong-implicit"])
+def test_interrupted_and_restarted_is_the_uninterrupted_run(tmp_path, case):
+    """Ctrl-C's path (request_stop: a checkpoint, plots and summary "interrupted"), then
+    a restart in the same folder."""
+    scene = _scene(tmp_path, case)
+    full = Simulation(scene, out_dir=str(tmp_path / "full")).run()
+    out = str(tmp_path / "cut")
+    sim = Simulation(scene, out_dir=out)
+    sim.step()
+    sim.step()
+    sim.request_stop("SIGINT")
+    part = sim.run()
+    assert part.summary["status"] == "interrupted"
+    assert part.summary["checkpoint_at"] == {"step": 2, "t": sim.t}
+    res = Simulation(scene, out_dir=out, restart=part.summary["checkpoint"]).run()
+    assert res.summary["restarted_from"]["step"] == 2
+    _same_outputs(str(tmp_path / "full"), out)
+    for k, v in full.fields.items():
+        assert np.array_equal(v, res.fields[k]), k
+
+
 def test_cli_sigkill_then_restart_gives_the_uninterrupted_files(tmp_path):
     scene = _scene(tmp_path, "explicit")
     assert main(["run", scene, "--out", str(tmp_path / "full"), "--quiet"]) == 0
