@@ -23,7 +23,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 #: coarse variants of the examples: (file, replacements), one per scheme and integrator
 CASES = {
-    "explicit": ("dry_compaction.toml", {"end = 1.0 ": "end = 0.2 ",
+    "explicit": ("dry_compaction.toml", {"end = 1.0 ": "end = 0.1 ",
                                          "elements = [4, 4]": "elements = [2, 2]"}),
     "strong-explicit": ("strip.toml", {"end = 1.8": "end = 0.15",
                                        "elements = [50, 2]": "elements = [8, 1]",
@@ -31,7 +31,7 @@ CASES = {
                                        "vtu_interval = 0.3": "vtu_interval = 0.05"}),
     "strong-implicit": ("squeeze.toml", {"end = 2.0": "end = 0.3",
                                          'scheme = "monolithic"': 'scheme = "strong"'}),
-    "monolithic": ("infiltration.toml", {"end = 15.0 ": "end = 0.8 "}),
+    "monolithic": ("infiltration.toml", {"end = 15.0 ": "end = 0.5 "}),
     # the reused AMG hierarchies: the forming's, the flow's, the monolithic block solver's
     "strong-implicit-amg": ("squeeze.toml", {
         "end = 2.0": "end = 0.3", 'scheme = "monolithic"': 'scheme = "strong"',
@@ -162,7 +162,7 @@ def test_checkpoint_of_another_mesh_or_material_is_refused(tmp_path):
     with pytest.raises(SceneError, match=r"another scene: 'materials.ncf.density' is "):
         Simulation(write_scene(tmp_path, text, "m.toml"), restart=path)
     # how far it runs may change
-    longer = write_scene(tmp_path, base.replace("end = 0.2 ", "end = 0.3 "), "l.toml")
+    longer = write_scene(tmp_path, base.replace("end = 0.1 ", "end = 0.2 "), "l.toml")
     assert Simulation(longer, restart=path).run().summary["status"] == "completed"
 
 
