@@ -12,7 +12,7 @@ from scene_text import example_variant, write_scene
 from wcm_core import SceneError
 from wcm_core.cli import main
 from wcm_core.sweep import parse_set, set_key, variants
-from wcm_core.sweep_run import run_sweep
+from wcm_core.sweep_run import key_unit, run_sweep
 
 SCENE = ("dry_compaction.toml", {"end = 1.0 ": "end = 0.1 ",
                                  "elements = [4, 4]": "elements = [1, 1]",
@@ -38,6 +38,9 @@ def test_parse_and_variants():
         "tau_max": 1e-4}
     with pytest.raises(SceneError, match="index 3 is beyond the list"):
         set_key(s, "tools[3].name", "x")
+    # the plot's axis unit from the schema (a law's parameter: where the laws agree)
+    assert key_unit("tools[0].friction.tau_max") == "MPa"
+    assert key_unit("flow.viscosity") == "MPa·s" and key_unit("no.such.key") == ""
 
 
 def test_local_sweep_reports_a_refused_variant_and_resumes(tmp_path, capsys):

@@ -181,6 +181,33 @@ def _with_outputs(row, task, outputs):
     return row
 
 
+def key_unit(key):
+    """The unit of a scene key path (``tools[0].friction.tau_max`` -> ``MPa``) from the
+    schema; for a law's parameter, the unit if every law that has it agrees; else ""."""
+    import re
+
+    from .scene import scene_schema
+    from .schema import Named, Section, SectionList, SectionMap
+
+    nodes = [scene_schema()]
+    for part in re.sub(r"\[\d+\]", "", key).split("."):
+        found = []
+        for node in nodes:
+            if isinstance(node, (SectionList, SectionMap)):
+                node = node.item
+            if isinstance(node, Named):
+                fields = [getattr(c, "parameters", Section({})).fields
+                          for _, c in node.registry.items()]
+            elif isinstance(node, Section):
+                fields = [node.fields]
+            else:
+                continue
+            found += [f[part] for f in fields if part in f]
+        nodes = found
+    units = {getattr(n, "units", None) for n in nodes}
+    return units.pop() or "" if len(units) == 1 else ""
+
+
 def write_table(path, rows, keys, outputs):
     """sweep.csv: case, the swept keys, status, resumed (``kept``: completed before,
     ``restarted``: continued from its checkpoint), t, steps, wall time, outputs,
@@ -220,7 +247,8 @@ def plot_sweep(path, rows, keys, outputs):
             rs = sorted(rs, key=lambda r: r[keys[0]])
             ax.plot([r[keys[0]] for r in rs], [r[c] for r in rs], "o-", color=f"C{i}",
                     label=_label(dict(g)) or None)
-        ax.set_xlabel(keys[0])
+        xu = key_unit(keys[0])
+        ax.set_xlabel(keys[0] + (f" ({xu})" if xu and xu != "1" else ""))
         u = lookup(c.split(".", 1)[-1])
         ax.set_ylabel(c + (f" ({u})" if u not in (UNKNOWN, "1") else ""))
         if logx:
