@@ -8,7 +8,7 @@ publication: low τ_max → global slip, strain develops inside-out; high τ_max
 starts at the vent and moves inwards (outside-in), higher pressures.
 
     python examples/strip_study.py [--out out/strip_study] [--tau 1e-5 1e-4 1e-3 [1e-2]]
-                                   [--scheme monolithic|explicit] [--quick]
+                                   [--scheme monolithic|explicit] [--quick] [--workers N]
 
 ``--scheme monolithic`` (default) runs examples/strip_monolithic.toml (implicit forming,
 monolithic u–p); ``explicit`` runs examples/strip.toml (explicit forming, strong
@@ -17,8 +17,12 @@ at τ_max = 1e-4 (see the warning in that file). ``--quick`` is the coarse versi
 tests run (25 elements along x, 0.1 s steps). ``--elements NX NY NZ`` (NZ per ply) and
 ``--dt`` override the resolution (benchmarks/strip_convergence.py uses them).
 
-Writes to ``--out``: one directory per case (``tau1e-05/`` …: history.csv, probes/,
-result.pvd + vtk/ for ParaView), and
+The cases run as a sweep (:func:`wcm_core.sweep_run.run_sweep`, the API of ``wcm
+sweep``) over both plates' τ_max, zipped: ``--workers N`` runs them in parallel local
+processes, ``--dask ADDRESS`` on a Dask cluster, and the study run again into the same
+``--out`` keeps the cases that completed. Writes to ``--out``: one directory per case
+(``tau1e-05/`` …: history.csv, probes/, result.pvd + vtk/ for ParaView), sweep.csv and
+sweep.png (the sweep's table and plot), and
 
 - strip_maps.png: perpendicular strain ε⊥ and pressure p over the x–z section at mid-width
   at t = 0.6 s (the publication's Fig. 3);
@@ -329,6 +333,39 @@ def plot_history(results, path):
     _save(fig, path)
 
 
+def _snapshot_from_vtu(case_dir, t):
+    """:func:`_snapshot` of a finished case from its VTU file nearest to ``t``."""
+    import types
+    import xml.etree.ElementTree as ET
+
+    import meshio
+
+    entries = [(float(d.get("timestep")), d.get("file"))
+               for d in ET.parse(os.path.join(case_dir, "result.pvd")).iter("DataSet")]
+    tk, f = min(entries, key=lambda e: abs(e[0] - t))
+    if abs(tk - t) > 1e-6:
+        raise RuntimeError(f"{case_dir}: no VTU file at t = {t:g} s (nearest {tk:g} s)")
+    m = meshio.read(os.path.join(case_dir, f))
+    x = m.points
+    fields = {"coordinates": x, "pressure": m.point_data["pressure"].ravel(),
+              "strain_perpendicular": m.cell_data["strain_perpendicular"][0].ravel()}
+    mesh = types.SimpleNamespace(points=x - m.point_data["displacement"],
+                                 cells=m.cells_dict["hexahedron"])
+    reg = types.SimpleNamespace(read=fields.__getitem__)
+    return _snapshot(types.SimpleNamespace(mesh=mesh, registry=reg))
+
+
+def _read_case(case_dir):
+    """The history and centreline probe of a finished case (as :func:`numbers` reads)."""
+    import types
+
+    from wcm_core.output import read_csv
+
+    return types.SimpleNamespace(
+        history=read_csv(os.path.join(case_dir, "history.csv")),
+        probes={"centerline": read_csv(os.path.join(case_dir, "probes", "centerline.csv"))})
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="out/strip_study")
@@ -339,6 +376,9 @@ def main(argv=None):
     ap.add_argument("--elements", type=int, nargs=3, metavar=("NX", "NY", "NZ"),
                     help="elements along x, across, through the thickness per ply")
     ap.add_argument("--dt", type=float, help="coupling step [s]")
+    ap.add_argument("--workers", type=int, default=1,
+                    help="cases in parallel local processes (wcm_core.sweep_run)")
+    ap.add_argument("--dask", metavar="ADDRESS", help="run the cases on this Dask cluster")
     args = ap.parse_args(argv)
     elements, dt = args.elements, args.dt
     if args.quick:
@@ -346,24 +386,34 @@ def main(argv=None):
     import matplotlib
 
     matplotlib.use("Agg")
+    from wcm_core.sweep_run import run_sweep
+
     os.makedirs(args.out, exist_ok=True)
     results, snaps, table = {}, {}, {}
     t_all = time.perf_counter()
-    for tau in args.tau:
-        scene = strip_scene(tau, args.scheme, elements=elements, dt=dt)
+    # the cases are a sweep over both plates' τ_max (wcm sweep --zip), one folder each
+    base = strip_scene(args.tau[0], args.scheme, elements=elements, dt=dt)
+    base["output"]["vtu"] = True        # the maps at 0.6 s are read from the VTU files
+    base["scene"]["name"] = "strip_study"
+    sets = [(f"tools[{i}].friction.tau_max", list(args.tau))
+            for i in range(len(base["tools"]))]
+    print(f"tau_max = {', '.join(f'{t:g}' for t in args.tau)} MPa: running "
+          f"({args.out}/tau*) ...", flush=True)
+    rows = run_sweep(base, sets, args.out, zip_=True, workers=args.workers, dask=args.dask,
+                     progress=True, names=[f"tau{tau:g}" for tau in args.tau])
+    for tau, row in zip(args.tau, rows):
         case_dir = os.path.join(args.out, f"tau{tau:g}")
-        print(f"tau_max = {tau:g} MPa: running ({case_dir}) ...", flush=True)
-        try:
-            res, snap, wall, cpu = run_case(scene, case_dir, progress=sys.stderr.isatty())
-        except wcm_core.RunError as exc:   # reported, the other cases still plotted
-            print(f"tau_max = {tau:g} MPa: run stopped: {exc}")
+        if row["status"] != "completed":   # reported, the other cases still plotted
+            print(f"tau_max = {tau:g} MPa: run stopped: {row['message']}")
             continue
+        res = _read_case(case_dir)
         n = numbers(res)
-        n["wall_s"], n["cpu_s"] = wall, cpu
+        n["wall_s"] = row["wall_s"]
+        wall = row["wall_s"]
         table[f"{tau:g}"] = n
-        results[tau], snaps[tau] = res, snap
+        results[tau], snaps[tau] = res, _snapshot_from_vtu(case_dir, MAP_TIME)
         a, b = n[f"{MAP_TIME:g}"], n[f"{END_TIME:g}"]
-        print(f"  {wall:.1f} s wall, {cpu:.1f} s CPU; t = 0.6 s: peak p {a['peak_pressure']:.4f}"
+        print(f"  {wall:.1f} s wall; t = 0.6 s: peak p {a['peak_pressure']:.4f}"
               f" MPa, max u_x {a['max_ux']:.3f} mm, u_x(50 mm)/max {a['mid_ux_fraction']:.2f};"
               f" t = 1.8 s: peak p {b['peak_pressure']:.4f} MPa, max u_x {b['max_ux']:.3f} mm;"
               f" strain first at x = {n['onset']['x']:.0f} mm (t = {n['onset']['t']:.2f} s);"

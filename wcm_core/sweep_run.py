@@ -28,11 +28,17 @@ DEFAULT_OUTPUTS = ("forming.*.force_normal", "flow.pressure_max", "flow.filled_f
                    "forming.fiber_volume_content_mean")
 
 
-def _tasks(scene_path, sets, out, zip_, outputs, checkpoint_every):
+def _tasks(scene_path, sets, out, zip_, outputs, checkpoint_every, names=None):
     from .scene import _read_toml, load_scene
 
-    raw = _read_toml(scene_path)
+    if isinstance(scene_path, dict):      # a scene built in Python (relative to the cwd)
+        raw, scene_path = copy.deepcopy(scene_path), None
+    else:
+        raw = _read_toml(scene_path)
     cases = variants(sets, zip_)
+    if names is not None and len(names) != len(cases):
+        raise SceneError([("", f"{len(names)} case names for {len(cases)} variants")])
+    names = names or [f"case_{i:03d}" for i in range(len(cases))]
     problems = []
     with warnings.catch_warnings():       # every variant is checked before any runs
         warnings.simplefilter("ignore")
@@ -43,12 +49,13 @@ def _tasks(scene_path, sets, out, zip_, outputs, checkpoint_every):
                     set_key(v, k, val)
                 load_scene(v)
             except SceneError as exc:
-                problems.append(f"case_{i:03d} ({_label(values)}): "
+                problems.append(f"{names[i]} ({_label(values)}): "
                                 f"{str(exc).splitlines()[0]}")
     if len(problems) == len(cases):
         raise SceneError([("", "every variant is refused: " + "; ".join(problems[:3]))])
-    return [{"case": f"case_{i:03d}", "values": values, "scene": raw,
-             "path": os.path.abspath(scene_path), "out": os.path.join(out, f"case_{i:03d}"),
+    return [{"case": names[i], "values": values, "scene": raw,
+             "path": scene_path and os.path.abspath(scene_path),
+             "out": os.path.join(out, names[i]),
              "outputs": list(outputs or []), "checkpoint_every": checkpoint_every}
             for i, values in enumerate(cases)]
 
@@ -88,13 +95,13 @@ def _dask(tasks, dask, report):
 
 
 def run_sweep(scene_path, sets, out, zip_=False, workers=2, dask=None, outputs=None,
-              checkpoint_every=None, progress=True):
+              checkpoint_every=None, progress=True, names=None):
     """Run every variant of ``scene_path`` with ``sets``; return the rows (case order).
 
     Parameters
     ----------
-    scene_path : str
-        The scene file.
+    scene_path : str or dict
+        The scene file, or a scene as a dict (relative paths then from the cwd).
     sets : list of (str, list)
         Key paths and their values (:func:`~wcm_core.sweep.parse_set`).
     out : str
@@ -112,6 +119,8 @@ def run_sweep(scene_path, sets, out, zip_=False, workers=2, dask=None, outputs=N
         Passed to each run (a sweep stopped and run again continues from there).
     progress : bool
         One line on stderr per finished variant.
+    names : list of str, optional
+        Folder names of the variants (default ``case_000``, ``case_001``, …).
 
     Raises
     ------
@@ -119,7 +128,7 @@ def run_sweep(scene_path, sets, out, zip_=False, workers=2, dask=None, outputs=N
         Every variant is refused (nothing runs), or a ``--set`` is malformed.
     """
     os.makedirs(out, exist_ok=True)
-    tasks = _tasks(scene_path, sets, out, zip_, outputs, checkpoint_every)
+    tasks = _tasks(scene_path, sets, out, zip_, outputs, checkpoint_every, names)
     rows = {}
     t0 = time.perf_counter()
 
