@@ -97,3 +97,16 @@ def test_a_folder_of_another_variant_is_not_taken_for_this_one(tmp_path):
                       progress=False)
     assert other[0].get("resumed") == ""            # case_000 held 0.45: run anew
     assert float(other[0][FORCE]) > float(first[0][FORCE])
+
+
+def test_a_scene_dict_and_case_names(tmp_path):
+    import tomllib
+
+    scene = tomllib.loads(example_variant(*SCENE))
+    rows = run_sweep(scene, [("preform.fiber_volume_content", [0.45])], str(tmp_path),
+                     workers=1, progress=False, names=["phi0.45"])
+    assert rows[0]["status"] == "completed"
+    assert (tmp_path / "phi0.45" / "history.csv").exists()
+    with pytest.raises(SceneError, match="1 case names for 2 variants"):
+        run_sweep(scene, [("preform.fiber_volume_content", [0.45, 0.5])], str(tmp_path),
+                  names=["x"], progress=False)
