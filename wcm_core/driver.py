@@ -30,11 +30,12 @@ from .node_map import submodel_view
 from .output import HistoryWriter, ProbeSet, VtkWriter
 from .output.folder import prepare_output_dir
 from .output.plots import write_plots
+from .output.resume import resume_outputs
 from .output.summary import SummaryWriter
 from .output.units import history_units
 from .plugins import coupling_schemes, load_plugins
 from .registry import FieldRegistry
-from .run_control import RunControl, _read_checkpoint
+from .run_control import RunControl, parse_every, read_restart
 from .scene import active_submodels, load_scene
 from .scheme import CouplingScheme, Sequential  # noqa: F401  (public here too)
 from .sizes import check_mesh_size, check_scene_size
@@ -155,6 +156,19 @@ class Simulation(RunControl):
     overwrite : bool
         ``out_dir`` holds another run: remove its files first (True) or refuse (False,
         ``wcm run`` without ``--overwrite``). Never a mix of two runs.
+    checkpoint_every : int or str, optional
+        Write ``checkpoint.pkl`` into ``out_dir`` every N coupling steps (``25``) or
+        every so much wall time (``"30s"``, ``"10min"``, ``"2h"``;
+        :func:`~wcm_core.run_control.parse_every`).
+
+    Notes
+    -----
+    ``restart`` with ``out_dir`` the checkpoint's own folder continues that run's
+    outputs: history.csv, coupling.csv, probes, result.pvd and the VTU files are cut back
+    to where they were at the checkpoint and appended to (``wcm run --restart DIR``), so
+    an interrupted and restarted run leaves the same files as an uninterrupted one. Into
+    another folder (or none) the outputs start at the restart state. The checkpoint must
+    be of the same resolved scene and mesh (:mod:`wcm_core.checkpoint_identity`).
 
     Raises
     ------
@@ -176,7 +190,7 @@ class Simulation(RunControl):
     """
 
     def __init__(self, scene, out_dir=None, progress=False, restart=None, mesh=None,
-                 overwrite=True):
+                 overwrite=True, checkpoint_every=None):
         load_plugins()
         self.wall0 = _time.perf_counter()
         self.scene = load_scene(scene, external_mesh=mesh is not None)
@@ -186,7 +200,9 @@ class Simulation(RunControl):
         check_regions(self.scene, self.mesh)
         th = self.scene["threads"]
         threads.configure(th["count"] or None, th["blas"] or None)
-        state = None if restart is None else _read_checkpoint(restart)
+        self._every = parse_every(checkpoint_every)
+        self._last_checkpoint = _time.perf_counter()
+        state, append = read_restart(restart, out_dir, self.scene, self.mesh)
         classes = active_submodels(self.scene)
         self.submodels = [c(self.scene.get(c.section) or {}, self.scene) for c in classes]
         problems = [p for m in self.submodels for p in m.check_scene(self.mesh)]
@@ -221,8 +237,11 @@ class Simulation(RunControl):
         self._vtk = None
         self._stop = None
         self.checkpoint_path = None
+        self.checkpoint_at = None        # {"step", "t"} of the last checkpoint written
+        self.restarted_from = None
         if out_dir is not None:
-            prepare_output_dir(out_dir, overwrite)
+            if not append:
+                prepare_output_dir(out_dir, overwrite)
             if self.scene["output"]["vtu"]:
                 self._vtk = VtkWriter(out_dir, self.mesh, self.scene["output"]["vtu_interval"])
         self.history = HistoryWriter(None if out_dir is None else
@@ -231,6 +250,10 @@ class Simulation(RunControl):
                                       os.path.join(out_dir, "summary.json"), self.summary)
         if state is not None:
             self._restart(restart, state)
+        if append:
+            self.checkpoint_path = str(restart)
+            self.checkpoint_at = {"step": self.n_steps, "t": self.t}
+            resume_outputs(self, state["outputs"])
         self._bar = None
         if progress:
             from tqdm import tqdm
@@ -238,7 +261,9 @@ class Simulation(RunControl):
             self._bar = tqdm(total=self.time["end"], unit="s", desc=self.scene["scene"]["name"],
                              bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s "
                                         "[{elapsed}<{remaining}]")
-        self._record()
+            self._bar.update(self.t)
+        if not append:          # a continued run's state at the checkpoint is written
+            self._record()
         self._summary.write(force=True)         # "running" from the first step on
 
     def submodel(self, name):
@@ -306,6 +331,7 @@ class Simulation(RunControl):
             self.t = self.time["end"]
         self.n_steps += 1
         self._record()
+        self._periodic_checkpoint()
         self._summary.write()
         if self._bar is not None:
             self._bar.update(dt)
@@ -354,6 +380,8 @@ class Simulation(RunControl):
             "end_time": self.time["end"],
             "coupling_steps": self.n_steps,
             "checkpoint": self.checkpoint_path,
+            "checkpoint_at": self.checkpoint_at,
+            "restarted_from": self.restarted_from,
             "estimate": self.size,
             "wall_time_s": _time.perf_counter() - self.wall0,
             "active_submodels": [m.section for m in self.submodels],
