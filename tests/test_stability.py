@@ -27,7 +27,7 @@ def finite_numbers(cells):
 def test_three_cells_converged_diverged_refused(tmp_path):
     cells = run_stability(column(), tmp_path, schemes=["constant", "iqn-ils+fs", "monolithic"],
                           cases=["base"], workers=2, progress=False, timeout=120)
-    by = {c["scheme"]: c for c in cells}
+    by = {c["scheme"].removeprefix("strong-"): c for c in cells}
     # IQN-ILS with fixed stress converges and matches the monolithic run (same step) well
     # within the 1 % a coarse column's splitting error could reach
     ok = by["iqn-ils+fs"]
@@ -41,7 +41,9 @@ def test_three_cells_converged_diverged_refused(tmp_path):
     assert bad["status"] == "diverged"
     assert "diverged" in bad["message"] or "convergence" in bad["message"]
     finite_numbers(cells)
+    assert all(c["load_avg"] >= 0 for c in cells)          # recorded for every run cell
     md = (tmp_path / "stability.md").read_text()
+    assert "load average" in md
     assert "strong IQN-ILS + FS" in md and "diverged" in md
     assert (tmp_path / "stability.png").stat().st_size > 1000
 

@@ -19,21 +19,22 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing as mp
 import os
 import time
-import traceback
 
 import numpy as np
 
 from .stability_cases import (
     CASES,
+    COLUMNS,
     REFERENCE_SCHEME,
     SCHEMES,
     NotApplicable,
     cell_scene,
     is_implicit,
 )
+from .study_pool import load_range, run_cases
+from .study_schemes import canonical
 
 REFERENCE = "monolithic"
 INACCURATE = 0.1   # a converged cell this far from the reference is drawn as "inaccurate"
@@ -57,8 +58,8 @@ def _iterations(history):
     return int(np.nansum(history[keys[0]])) if keys else None
 
 
-def _run_cell(sc, conn):
-    """Worker: run one scene, send back a result dict (never raises)."""
+def run_cell(sc):
+    """Run one cell's scene (in a worker process); its result dict (never raises)."""
     from .driver import run
     from .errors import RunError, SceneError
 
@@ -83,13 +84,9 @@ def _run_cell(sc, conn):
         out.update(status="refused", message=str(exc))
     except RunError as exc:
         out.update(status="diverged", message=str(exc))
-    except Exception as exc:  # a library bug: report it, do not hide it
-        tb = traceback.extract_tb(exc.__traceback__)[-1]
-        out.update(status="error", message=f"{type(exc).__name__}: {exc} "
-                                           f"({os.path.basename(tb.filename)}:{tb.lineno})")
+    # any other exception is a library bug: the worker reports it as status "error"
     out["time_s"] = time.perf_counter() - t0
-    conn.send(out)
-    conn.close()
+    return out
 
 
 def _error(fields, ref):
@@ -113,7 +110,8 @@ def _load(scene):
 
 
 def _cells(scene, cases, schemes):
-    cols = [s for s in SCHEMES if s[0] in schemes]
+    order = list(COLUMNS) + [k for k, _, _ in SCHEMES if k not in COLUMNS]
+    cols = sorted((s for s in SCHEMES if s[0] in schemes), key=lambda s: order.index(s[0]))
     if not is_implicit(scene):
         cols.append(REFERENCE_SCHEME)
     cells = []
@@ -132,56 +130,25 @@ def _cells(scene, cases, schemes):
     return cells
 
 
+def _failed(scene, status, message, wall_s):
+    return {"status": status, "message": message, "time_s": wall_s}
+
+
 def _execute(cells, workers, timeout, progress):
-    """Run the pending cells, at most ``workers`` processes at a time."""
-    # not "fork": a parent that already ran OpenMP code (numba, BLAS) cannot fork safely
-    # (GNU OpenMP terminates the child); the fork server is a clean process
-    methods = mp.get_all_start_methods()
-    ctx = mp.get_context("forkserver" if "forkserver" in methods else "spawn")
-    if "forkserver" in methods:
-        ctx.set_forkserver_preload(["wcm_core", "wcm_core.stability"])
+    """Run the pending cells, each in a fresh process (:mod:`wcm_core.study_pool`)."""
     todo = [c for c in cells if c["status"] is None]
-    running = []   # (cell, process, conn, t0)
-    done, total = 0, len(todo)
-    while todo or running:
-        while todo and len(running) < max(1, workers):
-            c = todo.pop(0)
-            a, b = ctx.Pipe(duplex=False)
-            p = ctx.Process(target=_run_cell, args=(c["scene"], b), daemon=True)
-            p.start()
-            b.close()
-            running.append((c, p, a, time.perf_counter()))
-        still = []
-        for c, p, conn, t0 in running:
-            if conn.poll(0.05):
-                try:
-                    c.update(conn.recv())
-                except EOFError:
-                    p.join(5)
-                    c.update(status="error", message="worker died without a result "
-                                                     f"(exit code {p.exitcode})",
-                             time_s=time.perf_counter() - t0)
-            elif not p.is_alive():
-                c.update(status="error", message="worker died without a result "
-                                                 f"(exit code {p.exitcode})",
-                         time_s=time.perf_counter() - t0)
-            elif time.perf_counter() - t0 > timeout:
-                p.kill()
-                c.update(status="timeout", message=f"killed after the {timeout:g} s limit",
-                         time_s=time.perf_counter() - t0)
-            else:
-                still.append((c, p, conn, t0))
-                continue
-            p.join(5)
-            conn.close()
-            done += 1
-            if progress:
-                print(f"[stability] {done}/{total} "
-                      f"{c['case']:>11s} × {c['scheme']:<12s} {c['status']:<10s} "
-                      f"{c['time_s'] or 0:7.1f} s  {_short(c['message'], 70)}", flush=True)
-        running = still
-        if running:
-            time.sleep(0.05)
+
+    def done(k, i, row):
+        c = todo[i]
+        c.update(row)
+        if progress:
+            print(f"[stability] {k}/{len(todo)} "
+                  f"{c['case']:>11s} × {c['scheme']:<17s} {c['status']:<10s} "
+                  f"{c['time_s'] or 0:7.1f} s  load {c['load_avg']:4.1f}  "
+                  f"{_short(c['message'], 60)}", flush=True)
+
+    run_cases(run_cell, [c["scene"] for c in todo], _failed, workers=max(1, workers),
+              timeout=timeout, on_done=done)
 
 
 def run_stability(scene, out_dir, schemes=None, workers=2, progress=True, *, cases=None,
@@ -195,8 +162,10 @@ def run_stability(scene, out_dir, schemes=None, workers=2, progress=True, *, cas
     out_dir : str or None
         Where stability.md / stability.png go (None: nothing written).
     schemes : list of str, optional
-        Column keys of :data:`wcm_core.stability_cases.SCHEMES` (default: all). The
-        ``"monolithic"`` column is the reference of the errors.
+        Scheme labels of the columns (:data:`wcm_core.study_schemes.ALL_SCHEMES`, the
+        labels of ``wcm study``; the short keys ``iqn-ils+fs`` … are accepted); default
+        :data:`wcm_core.stability_cases.COLUMNS`. The ``"monolithic"`` column is the
+        reference of the errors.
     workers : int
         Cells run at the same time (each in its own process).
     progress : bool
@@ -212,18 +181,23 @@ def run_stability(scene, out_dir, schemes=None, workers=2, progress=True, *, cas
     -------
     list of dict
         One per cell: case, scheme, status, message, error (relative, against the
-        monolithic cell of the case), time_s, iterations.
+        monolithic cell of the case), time_s, iterations, load_avg (of the run cells).
     """
     scene = _load(scene)
     keys = [k for k, _, _ in SCHEMES]
-    schemes = keys if schemes is None else list(schemes)
-    unknown = [s for s in schemes if s not in keys] + \
-        [c for c in (cases or []) if c not in {k for k, _, _ in CASES}]
+    unknown = [c for c in (cases or []) if c not in {k for k, _, _ in CASES}]
+    labels = []
+    for s in (COLUMNS if schemes is None else schemes):
+        try:
+            labels.append(canonical(s))
+        except ValueError:
+            unknown.append(s)
     if unknown:
         from .errors import SceneError
 
         raise SceneError([("", f"unknown stability scheme/case {unknown}: schemes {keys}, "
                                f"cases {[k for k, _, _ in CASES]}")])
+    schemes = labels
     cells = _cells(scene, cases, schemes)
     t0 = time.perf_counter()
     _execute(cells, workers, timeout, progress)
@@ -245,7 +219,7 @@ def run_stability(scene, out_dir, schemes=None, workers=2, progress=True, *, cas
         os.makedirs(out_dir, exist_ok=True)
         name = title or scene.get("scene", {}).get("name", "scene")
         write_markdown(os.path.join(out_dir, "stability.md"), cells, name, wall, workers,
-                       hidden)
+                       hidden, load=load_range([c for c in cells + hidden if "load_avg" in c]))
         write_png(os.path.join(out_dir, "stability.png"), cells, name)
         with open(os.path.join(out_dir, "stability.json"), "w") as fh:
             json.dump(cells, fh, indent=1)
@@ -264,13 +238,15 @@ def _cell_text(c, sep=" · "):
     return s
 
 
-def write_markdown(path, cells, name, wall, workers, hidden=()):
-    """The matrix as a Markdown table, then one line per non-converged cell."""
+def write_markdown(path, cells, name, wall, workers, hidden=(), load=""):
+    """The matrix as a Markdown table, then one line per non-converged cell (``load``:
+    the range of the load average while the cells ran)."""
     cases = list(dict.fromkeys((c["case"], c["case_label"]) for c in cells))
     schemes = list(dict.fromkeys((c["scheme"], c["scheme_label"]) for c in cells))
     by = {(c["case"], c["scheme"]): c for c in cells}
     lines = [f"# Stability matrix: {name}", "",
-             f"{len(cells)} cells in {wall:.0f} s wall time ({workers} worker processes). "
+             f"{len(cells)} cells in {wall:.0f} s wall time ({workers} worker processes"
+             + (f", load average {load}" if load else "") + "). "
              "Cell: status; converged cells give the error (max of ‖Δp‖∞/‖p‖∞ and "
              "‖Δu‖∞/‖u‖∞ of the final fields against the case's monolithic run"
              + (" with implicit forming, run separately: the scene's integrator is explicit"

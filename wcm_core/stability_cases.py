@@ -3,14 +3,17 @@
 A *case* is a stiff or extreme variation of a scene (permeability × 1e-4, a coupling step
 of 1 s, ...): a function that takes a deep copy of the scene dict and edits it, or raises
 :class:`NotApplicable` with the reason when the scene lacks the ingredient (no tool to
-close, no applied force, no friction). A *scheme* is an edit of the ``[coupling]`` (and,
-for the monolithic scheme, the forming integrator) section. :mod:`wcm_core.stability`
-runs every case with every scheme.
+close, no applied force, no friction). A *scheme* is a label of
+:mod:`wcm_core.study_schemes` (the labels and ``[coupling]`` tables ``wcm study`` uses);
+the hidden reference of an explicit-integrator scene also switches the forming integrator
+to implicit. :mod:`wcm_core.stability` runs every case with every scheme.
 """
 
 from __future__ import annotations
 
 import copy
+
+from .study_schemes import ALL_SCHEMES, TITLES, canonical, coupling_for
 
 # Defaults of the "exponential" permeability law (wcm_flow), used to scale it.
 _EXP_DEFAULTS = {"A1": 0.0278, "B1": 14.28, "A2": 0.008, "B2": 14.28, "A3": 0.00015,
@@ -228,33 +231,13 @@ CASES = [
 ]
 
 
-def _strong(accelerator, fixed_stress):
+def scheme_edit(label):
+    """The edit that gives the scene the ``[coupling]`` table of scheme ``label``
+    (:func:`wcm_core.study_schemes.coupling_for`, the same table ``wcm study`` runs)."""
     def scheme(sc):
-        old = sc.get("coupling", {})
-        old = {"scheme": old} if isinstance(old, str) else old
-        sub = dict(old.get("subiterations", {})) if old.get("scheme") == "strong" else {}
-        sub["relaxation"] = {"name": accelerator}
-        sub.pop("fixed_stress", None)
-        if fixed_stress:
-            sub["fixed_stress"] = 1.0
-        keep = {k: v for k, v in old.items()
-                if k in ("pressure_stabilisation", "immersed") and old.get("scheme") == "strong"}
-        sc["coupling"] = {"scheme": "strong", **keep, "subiterations": sub}
+        sc["coupling"] = coupling_for(label, sc.get("coupling"))
         return sc
     return scheme
-
-
-def _weak(sc):
-    sc["coupling"] = {"scheme": "weak"}
-    return sc
-
-
-def _monolithic(sc):
-    """The monolithic scheme with the scene's integrator (refused unless it is implicit)."""
-    old = sc.get("coupling", {})
-    old = {"scheme": old} if isinstance(old, str) else old
-    sc["coupling"] = dict(old) if old.get("scheme") == "monolithic" else {"scheme": "monolithic"}
-    return sc
 
 
 def is_implicit(sc):
@@ -264,7 +247,7 @@ def is_implicit(sc):
 def _reference(sc):
     """The monolithic scheme with the implicit integrator: the errors' reference when the
     scene's integrator is explicit (a hidden cell)."""
-    sc = _monolithic(sc)
+    sc = scheme_edit("monolithic")(sc)
     fo = sc.setdefault("forming", {})
     if not is_implicit(sc):
         for k in _EXPLICIT_ONLY:
@@ -273,18 +256,13 @@ def _reference(sc):
     return sc
 
 
-# (key, label, edit); the order of the matrix columns. The monolithic column is the
-# reference of the errors when the scene's integrator is implicit.
-SCHEMES = [
-    ("weak", "weak", _weak),
-    ("constant", "strong constant", _strong("constant", False)),
-    ("aitken", "strong Aitken", _strong("aitken", False)),
-    ("iqn-ils", "strong IQN-ILS", _strong("iqn-ils", False)),
-    ("constant+fs", "strong constant + FS", _strong("constant", True)),
-    ("aitken+fs", "strong Aitken + FS", _strong("aitken", True)),
-    ("iqn-ils+fs", "strong IQN-ILS + FS", _strong("iqn-ils", True)),
-    ("monolithic", "monolithic", _monolithic),
-]
+# The default columns, in order (any label of ALL_SCHEMES can be asked for). The monolithic
+# column is the reference of the errors when the scene's integrator is implicit; with the
+# explicit one it is refused (the coupled u–p Newton has no explicit form).
+COLUMNS = ("weak", "strong-constant", "strong-aitken", "strong-iqn-ils", "strong-constant+fs",
+           "strong-aitken+fs", "strong-iqn-ils+fs", "monolithic")
+# (key, label, edit) of every scheme a matrix can have
+SCHEMES = [(k, TITLES[k], scheme_edit(k)) for k in ALL_SCHEMES]
 # Not a column: run where the scene's own integrator is explicit, as the reference.
 REFERENCE_SCHEME = ("reference", "monolithic, implicit forming (reference)", _reference)
 
@@ -293,7 +271,7 @@ def cell_scene(scene, case, scheme):
     """A deep copy of scene with the case and the scheme applied (may raise NotApplicable)."""
     sc = copy.deepcopy(scene)
     sc = dict(CASE_BY_KEY[case][1](sc))
-    sc = dict(SCHEME_BY_KEY[scheme][1](sc))
+    sc = dict(SCHEME_BY_KEY[scheme if scheme == "reference" else canonical(scheme)][1](sc))
     sc.setdefault("output", {})
     sc["output"] = {**sc["output"], "vtu": False, "plots": False}
     sc["output"].pop("probes", None)

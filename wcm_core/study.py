@@ -5,7 +5,9 @@ so that a method is judged by the error it buys per second. :func:`convergence_t
 computes the orders, :func:`write_study` writes the table (CSV) and a log–log plot (PNG)
 of error vs resolution and vs run time. :func:`run_study` is ``wcm study``: a scene run
 across schemes × integrators × steps × refinements in worker processes
-(:mod:`wcm_core.study_runs` makes and runs each variant, :mod:`wcm_core.study_error`
+(:mod:`wcm_core.study_schemes` maps a scheme label to its ``[coupling]`` table,
+:mod:`wcm_core.study_runs` makes and runs each variant, :mod:`wcm_core.study_pool` the
+worker processes, :mod:`wcm_core.study_error`
 measures its error, :mod:`wcm_core.study_report` writes the outputs).
 
 Examples
@@ -88,7 +90,7 @@ DEFAULT_SCHEMES = ("weak", "strong-iqn-ils", "strong-iqn-ils+fs", "monolithic")
 
 def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_factors=None,
               refine=(1,), target=None, workers=2, reference=None, norm="max", fields=None,
-              quick=False, progress=True):
+              quick=False, progress=True, timeout=None):
     """Run a scene across schemes × integrators × coupling steps × refinements.
 
     Parameters
@@ -98,7 +100,7 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
     out_dir : str
         Where ``study.csv``, ``orders.csv``, ``study.png`` and ``study.md`` go.
     schemes, integrators : list of str, optional
-        Scheme labels (:data:`wcm_core.study_runs.ALL_SCHEMES`, or ``"all"``) and forming
+        Scheme labels (:data:`wcm_core.study_schemes.ALL_SCHEMES`, or ``"all"``) and forming
         integrators; default :data:`DEFAULT_SCHEMES` (``--quick``: weak and strong
         IQN-ILS) and the scene's integrator.
     steps, step_factors : list of float, optional
@@ -108,7 +110,8 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
     target : float, optional
         Error the report's cheapest run must reach.
     workers : int
-        Worker processes (1: in this process).
+        Worker processes at a time, a fresh one per run (0: in this process, no time
+        limit).
     reference : {"exact", "fine", None}
         ``exact``: the scene's ``study.reference`` (``terzaghi``, ``mandel``, ``squeeze``:
         :func:`wcm_core.study_exact.exact_reference`, a ``SceneError`` on
@@ -118,6 +121,10 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
     fields : list of str, optional
         ``pressure`` and/or ``displacement`` (default pressure for an exact reference,
         both against a fine run).
+    quick, progress : bool
+        Two schemes only (see ``schemes``); one line per finished run.
+    timeout : float, optional
+        Wall-clock limit of one run [s]; a run over it is killed, a ``timeout`` row.
 
     Returns
     -------
@@ -128,6 +135,7 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
 
     from .study_error import error_fine
     from .study_exact import exact_reference
+    from .study_pool import load_range
     from .study_report import cheapest, observed_orders, write_csv, write_markdown, write_plot
     from .study_runs import expand_schemes
 
@@ -171,7 +179,7 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
         t.setdefault("role", "study")
     os.makedirs(out_dir, exist_ok=True)
     t0 = _time.perf_counter()
-    rows = _execute(tasks, workers, progress, exact, fields, norm)
+    rows = _execute(tasks, workers, progress, exact, fields, norm, timeout)
     if ref == "fine":
         fine = next(r for r in rows if r["role"] == "reference")
         if fine["status"] != "converged":  # the finest available scheme instead
@@ -182,7 +190,7 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
                     "integrator": scene["forming"]["integrator"]}
                    for t in tasks if t["role"] != "study"]
             rows = [r for r in rows if r["role"] == "study"] + _execute(
-                alt, workers, progress, None, fields, norm)
+                alt, workers, progress, None, fields, norm, timeout)
         fine_info = _fine_reference(rows, fields, norm, error_fine, fine_levels)
         for r in rows:
             if r["role"] == "study" and r["status"] == "converged" and fine_info["row"]:
@@ -207,7 +215,8 @@ def run_study(scene, out_dir, schemes=None, integrators=None, steps=None, step_f
     ref_text = exact["text"] if exact else "fine run (see below)"
     info = {"scene": scene["scene"]["name"], "measure": measure, "reference": ref_text,
             "times": times, "n_runs": len(rows), "workers": workers,
-            "wall_s": _time.perf_counter() - t0, "target": target, "fine": fine_info["text"]}
+            "wall_s": _time.perf_counter() - t0, "target": target, "fine": fine_info["text"],
+            "load": load_range(rows)}
     paths["md"] = write_markdown(os.path.join(out_dir, "study.md"), study_rows, orders, info)
     return {"rows": study_rows, "orders": orders, "paths": paths,
             "cheapest": cheapest(study_rows, target) if target is not None else None,
@@ -226,40 +235,19 @@ def _fmt_s(v):
     return f"{v:.2f} s" if math.isfinite(v) else "not run"
 
 
-def _execute(tasks, workers, progress, exact, fields, norm):
-    from .study_runs import run_task
+def _execute(tasks, workers, progress, exact, fields, norm, timeout=None):
+    """Run the tasks, each in a fresh worker process (:mod:`wcm_core.study_pool`)."""
+    from .study_pool import run_cases
+    from .study_runs import failed_row, run_task
 
-    def done(k, r):
+    def done(k, i, r):
         if exact is not None and r["status"] == "converged":
             r["error"] = exact["error"](r, fields, norm)
         if progress:
             print(f"[{k:>3d}/{len(tasks)}] {_line(r)}", flush=True)
-        return r
 
-    if workers <= 1:
-        return [done(k + 1, run_task(t)) for k, t in enumerate(tasks)]
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-
-    rows = [None] * len(tasks)
-    import multiprocessing
-
-    # spawn, not fork: a parent that has run numba's OpenMP threads cannot fork safely
-    ctx = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futs = {pool.submit(run_task, t): i for i, t in enumerate(tasks)}
-        for k, f in enumerate(as_completed(futs), 1):
-            i = futs[f]
-            try:
-                r = f.result()
-            except Exception as exc:  # noqa: BLE001 - a crashed worker is a failed row
-                t = tasks[i]
-                r = {**{c: t[c] for c in ("scheme", "integrator", "step", "refinement",
-                                          "role")},
-                     "error": math.nan, "wall_s": math.nan, "cpu_s": math.nan,
-                     "iterations": math.nan, "status": "diverged",
-                     "diagnostic": f"worker failed: {exc}", "samples": []}
-            rows[i] = done(k, r)
-    return rows
+    return run_cases(run_task, tasks, failed_row, workers=workers, timeout=timeout,
+                     on_done=done)
 
 
 def _fine_reference(rows, fields, norm, error_fine, levels):

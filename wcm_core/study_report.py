@@ -12,7 +12,7 @@ import math
 import os
 
 COLUMNS = ("scheme", "integrator", "step", "refinement", "error", "wall_s", "cpu_s",
-           "iterations", "status", "diagnostic")
+           "iterations", "status", "diagnostic", "load_avg")
 
 
 def _ok(r):
@@ -76,7 +76,7 @@ def write_plot(path, rows, title):
             groups.setdefault(f"{r['scheme']} ({r['integrator']})", []).append(r)
     from matplotlib.ticker import FuncFormatter, LogLocator
 
-    from .study_runs import ALL_SCHEMES
+    from .study_schemes import ALL_SCHEMES
 
     for name, rs in sorted(groups.items()):
         # along the resolution (coarse to fine), not the measured time: timing noise of
@@ -118,7 +118,8 @@ def write_markdown(path, rows, orders, info):
     lines += [f"- error measure: {info['measure']}", f"- reference: {info['reference']}",
               f"- probe times [s]: {', '.join(f'{t:g}' for t in info['times'])}",
               f"- {info['n_runs']} runs on {info['workers']} worker processes, "
-              f"{info['wall_s']:.1f} s wall", ""]
+              f"{info['wall_s']:.1f} s wall"
+              + (f", load average {info['load']}" if info.get("load") else ""), ""]
     target = info.get("target")
     if target is not None:
         best = cheapest(rows, target)

@@ -8,9 +8,9 @@ Nothing here imports the physics packages at module level: the scene is run thro
 :class:`wcm_core.Simulation`, which finds forming, flow and the coupling schemes through
 the plugin registry.
 
-Scheme labels: ``weak``, ``strong-constant``, ``strong-aitken``, ``strong-iqn-ils``, each
-strong one with ``+fs`` for the fixed-stress split (factor 1), ``monolithic`` (backward
-Euler) and ``monolithic-bdf2`` (``coupling.time_scheme = "bdf2"``).
+The scheme labels and their ``[coupling]`` tables are :mod:`wcm_core.study_schemes`
+(shared with the stability matrix); the worker processes are
+:mod:`wcm_core.study_pool`.
 """
 
 from __future__ import annotations
@@ -21,54 +21,10 @@ import time
 
 import numpy as np
 
-ACCELERATORS = ("constant", "aitken", "iqn-ils")
-ALL_SCHEMES = ("weak",) + tuple(f"strong-{a}{fs}" for a in ACCELERATORS
-                                for fs in ("", "+fs")) + ("monolithic", "monolithic-bdf2")
-# Keys a scheme table of the source scene may share with the varied one.
-_SHARED = {"weak": (), "strong": ("pressure_stabilisation", "immersed", "on_divergence",
-                                  "step"),
-           "monolithic": ("pressure_stabilisation", "immersed", "newton", "step")}
+from .study_schemes import ALL_SCHEMES, coupling_for, expand_schemes, plain_copy
 
-
-def expand_schemes(names):
-    """Scheme labels from the command line (``all`` expands to every scheme)."""
-    out = []
-    for n in names:
-        for s in (ALL_SCHEMES if n == "all" else (n,)):
-            if s not in ALL_SCHEMES:
-                raise ValueError(f"unknown scheme {s!r}; choose from {', '.join(ALL_SCHEMES)}"
-                                 f" or 'all'")
-            if s not in out:
-                out.append(s)
-    return out
-
-
-def coupling_for(label, base):
-    """The ``[coupling]`` table of scheme ``label``, keeping the shared keys of ``base``."""
-    kind = label.split("-")[0]
-    keep = {k: copy.deepcopy(base[k]) for k in _SHARED[kind]
-            if k in base and base.get("scheme") == kind and base[k] is not None}
-    if kind == "weak":
-        return {"scheme": "weak"}
-    if "pressure_stabilisation" in base and "pressure_stabilisation" not in keep:
-        keep["pressure_stabilisation"] = base["pressure_stabilisation"]
-    if kind == "monolithic":
-        if label.endswith("-bdf2"):
-            keep["time_scheme"] = "bdf2"
-        return {"scheme": "monolithic", **keep}
-    acc = label[len("strong-"):]
-    fs = acc.endswith("+fs")
-    acc = acc.removesuffix("+fs")
-    sub = copy.deepcopy(base.get("subiterations") or {}) if base.get("scheme") == "strong" \
-        else {"max": 60, "rtol": 1e-6}
-    sub = {k: v for k, v in sub.items() if v is not None}
-    sub["relaxation"] = {"name": acc}
-    if acc == "aitken":
-        sub["relaxation"]["omega"] = 0.1
-    sub.pop("fixed_stress", None)
-    if fs:
-        sub["fixed_stress"] = 1.0
-    return {"scheme": "strong", "subiterations": sub, **keep}
+__all__ = ["ALL_SCHEMES", "coupling_for", "expand_schemes", "failed_row", "refine_mesh",
+           "run_task", "variant"]
 
 
 def refine_mesh(mesh, factor):
@@ -93,18 +49,9 @@ def refine_mesh(mesh, factor):
     return mesh
 
 
-def _plain(v):
-    """A deep copy without the ``None`` values (absent keys) of a validated scene."""
-    if isinstance(v, dict):
-        return {k: _plain(x) for k, x in v.items() if x is not None}
-    if isinstance(v, list):
-        return [_plain(x) for x in v]
-    return copy.deepcopy(v)
-
-
 def variant(scene, label, integrator, step, refine, fine=False):
     """The scene of one run (output switched off); raises ``ValueError`` when refused."""
-    s = _plain(scene)  # a plain dict, validated again by load_scene
+    s = plain_copy(scene)  # a plain dict, validated again by load_scene
     s["mesh"] = refine_mesh(s["mesh"], refine)
     s["time"]["step"] = step
     s["coupling"] = coupling_for(label, s["coupling"])
@@ -117,11 +64,21 @@ def variant(scene, label, integrator, step, refine, fine=False):
         if label.startswith("monolithic"):
             s["coupling"].setdefault("newton", {})["rtol"] = 1e-10
         else:
-            s["coupling"]["subiterations"]["rtol"] = 1e-8
+            s["coupling"].setdefault("subiterations", {})["rtol"] = 1e-8
         if "forming" in s:
             s["forming"].setdefault("implicit", {})["rtol"] = 1e-10
     s["output"] = {"vtu": False, "plots": False}
     return s
+
+
+def failed_row(task, status, diagnostic, wall_s=math.nan):
+    """The row of a task that produced none: ``refused`` before the run, or a worker that
+    ran over the time limit (``timeout``) or died (``error``, :mod:`wcm_core.study_pool`)."""
+    row = {k: task[k] for k in ("scheme", "integrator", "step", "refinement")}
+    row.update(error=math.nan, wall_s=wall_s, cpu_s=math.nan, iterations=math.nan,
+               status=status, diagnostic=diagnostic, samples=[],
+               role=task.get("role", "study"))
+    return row
 
 
 def run_task(task):
@@ -130,9 +87,7 @@ def run_task(task):
     from .errors import RunError, WcmError
     from .scene import load_scene
 
-    row = {k: task[k] for k in ("scheme", "integrator", "step", "refinement")}
-    row.update(error=math.nan, wall_s=math.nan, cpu_s=math.nan, iterations=math.nan,
-               status="refused", diagnostic="", samples=[], role=task.get("role", "study"))
+    row = failed_row(task, "refused", "")
     try:
         scene = variant(task["scene"], task["scheme"], task["integrator"], task["step"],
                         task["refinement"], fine=task.get("role") == "reference")
