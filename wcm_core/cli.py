@@ -84,7 +84,10 @@ def _study_parser(sub):
     s.add_argument("--refine", nargs="+", type=int, default=[1],
                    help="mesh refinement factors (default: 1)")
     s.add_argument("--target", type=float, help="error the report's cheapest run must reach")
-    s.add_argument("--workers", type=int, default=2, help="worker processes (default: 2)")
+    s.add_argument("--workers", type=int, default=2,
+                   help="worker processes at a time, a fresh one per run (default: 2)")
+    s.add_argument("--timeout", type=float,
+                   help="wall-clock limit of one run [s] (default: none; --stability: 300)")
     s.add_argument("--reference", choices=("exact", "fine"),
                    help="exact: the scene's [study] reference; fine: a fine monolithic run "
                         "(default: the scene's choice)")
@@ -118,7 +121,8 @@ def _study(args, scene):
         from .stability import run_stability
 
         run_stability(scene, out, schemes=stability_columns(args.schemes),
-                      workers=args.workers, progress=not args.quiet)
+                      workers=args.workers, progress=not args.quiet,
+                      timeout=args.timeout or 300.0)
         print(f"stability matrix written to {out}/")
         return 0
     from .study import run_study
@@ -128,7 +132,7 @@ def _study(args, scene):
                         steps=args.steps, step_factors=args.step_factors, refine=args.refine,
                         target=args.target, workers=args.workers, reference=args.reference,
                         norm=args.norm, fields=args.fields, quick=args.quick,
-                        progress=not args.quiet)
+                        progress=not args.quiet, timeout=args.timeout)
     except SceneError:
         raise                   # names the scene key (study.reference) itself
     except ValueError as exc:
