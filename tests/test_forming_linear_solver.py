@@ -136,3 +136,24 @@ def test_stiffness_pattern_assembles_like_a_dense_sum():
     blocks = data[pat.block]                          # (nn, 3, 3)
     for a in (0, 7, nn - 1):
         assert np.allclose(blocks[a], dense[3 * a:3 * a + 3, 3 * a:3 * a + 3])
+
+
+def test_pruned_roundoff_entries_leave_the_answer_and_the_iterations():
+    from wcm_core.prune import prune_roundoff
+
+    A = laplace3d(12, kz=10.0)
+    rng = np.random.default_rng(3)
+    # round-off entries on a wider pattern (as an assembled 3 x 3 block pattern has)
+    E = sp.random(A.shape[0], A.shape[0], density=2e-3, random_state=rng) * 1e-15
+    Ar = (A + E + E.T).tocsr()
+    P = prune_roundoff(Ar)
+    assert P.nnz == A.nnz and abs(P - A).max() <= 1e-14
+    assert prune_roundoff(Ar, tol=0.6).nnz == A.shape[0]      # off-diagonals are 1/2 and
+    b = np.linspace(1.0, 2.0, A.shape[0])                     # 10/20 of √(a_ii a_jj)
+    x0, k0 = ReusedAMG(1e-10, prune=0.0).solve(Ar, b)
+    x1, k1 = ReusedAMG(1e-10).solve(Ar, b)
+    # (with theta = 0 every stored entry is a strong connection: round-off entries join
+    # aggregates across the pattern, and the unpruned hierarchy needs more iterations)
+    assert k1 <= k0 + 1
+    assert np.linalg.norm(Ar @ x1 - b) <= 1e-10 * np.linalg.norm(b)
+    assert np.abs(x1 - x0).max() <= 1e-8 * np.abs(x0).max()

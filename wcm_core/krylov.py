@@ -1,5 +1,6 @@
 """Preconditioned CG with an AMG V-cycle, its vector work compiled (shared by the flow
-solver and the implicit forming solve).
+solver and the implicit forming solve), and a right-preconditioned restarted GMRES that
+stops at the round-off floor (the monolithic block solve, non-symmetric forming tangents).
 
 pyamg's own CG and ``aspreconditioner`` add residual norms and BLAS calls per iteration
 (on a shared two-core machine a threaded BLAS inner product of 40k entries took
@@ -20,6 +21,8 @@ Examples
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -169,3 +172,86 @@ def pcg(A, b, x0, ml, rtol, maxiter):
         if res[-1] > rtol * nb and res[-1] <= roundoff_floor(A, x):
             return x, 0, res
     return x, (0 if res[-1] <= rtol * nb else it), res
+
+
+def gmres(A, b, M, rtol, restart=100, maxiter=2000):
+    """Right-preconditioned restarted GMRES from a zero start: A M y = b, x = M y.
+
+    With right preconditioning the Arnoldi residual is the true one up to rounding; at
+    the end of every cycle the true residual b − A x is computed, and the iteration
+    stops when it is below ``rtol`` ‖b‖, or at the round-off floor
+    (:func:`roundoff_floor`), or when a whole cycle did not halve it (stagnation). scipy's
+    ``gmres`` restarted up to ``maxiter`` times at a residual its Arnoldi estimate said was
+    converged: on the 324k-unknown monolithic strip, 800 iterations in the first solve for
+    a true residual stuck at 1.3 rtol (docs/performance.md).
+
+    Parameters
+    ----------
+    A : scipy.sparse matrix or LinearOperator
+    b : ndarray
+    M : callable
+        The preconditioner r ↦ M r.
+    rtol : float
+    restart, maxiter : int
+        Cycle length; Krylov iterations in all.
+
+    Returns
+    -------
+    x : ndarray
+    iterations : int
+    rel : float
+        ‖b − A x‖ / ‖b‖ (true residual).
+    """
+    from scipy.linalg import solve_triangular
+
+    n = len(b)
+    x = np.zeros(n)
+    nb = float(np.linalg.norm(b))
+    if nb == 0.0:
+        return x, 0, 0.0
+    r = b.astype(float, copy=True)
+    beta = nb
+    its = 0
+    V = np.empty((restart + 1, n))
+    while beta > rtol * nb and its < maxiter:
+        H = np.zeros((restart + 1, restart))
+        cs, sn = np.zeros(restart), np.zeros(restart)
+        g = np.zeros(restart + 1)
+        g[0] = beta
+        V[0] = r / beta
+        k = 0
+        for j in range(min(restart, maxiter - its)):
+            w = np.asarray(A @ M(V[j]), dtype=float).ravel()
+            its += 1
+            # classical Gram-Schmidt twice: two BLAS-2 products instead of j dots
+            h = V[:j + 1] @ w
+            w -= h @ V[:j + 1]
+            h2 = V[:j + 1] @ w
+            w -= h2 @ V[:j + 1]
+            h += h2
+            hn = float(np.linalg.norm(w))
+            col = np.append(h, hn)
+            for i in range(j):                       # earlier Givens rotations
+                a, c = col[i], col[i + 1]
+                col[i], col[i + 1] = cs[i] * a + sn[i] * c, -sn[i] * a + cs[i] * c
+            d = math.hypot(col[j], col[j + 1])
+            cs[j], sn[j] = (1.0, 0.0) if d == 0.0 else (col[j] / d, col[j + 1] / d)
+            col[j], col[j + 1] = d, 0.0
+            g[j + 1] = -sn[j] * g[j]
+            g[j] = cs[j] * g[j]
+            H[:j + 2, j] = col
+            k = j + 1
+            if hn == 0.0 or abs(g[j + 1]) <= rtol * nb:
+                break
+            V[j + 1] = w / hn
+        y = solve_triangular(H[:k, :k], g[:k])
+        x += np.asarray(M(y @ V[:k]), dtype=float).ravel()
+        r = b - np.asarray(A @ x, dtype=float).ravel()
+        last, beta = beta, float(np.linalg.norm(r))
+        if beta <= rtol * nb:
+            break
+        if not beta <= 0.5 * last:                   # stagnation over a whole cycle
+            break
+        if hasattr(A, "data") and beta <= roundoff_floor(A, x):
+            break
+    return x, its, beta / nb

@@ -206,6 +206,10 @@ class ReusedAMG:
     single : bool
         Build the hierarchy in float32 (the Krylov iteration stays in float64): the
         V-cycle moves half the bytes.
+    prune : float
+        Entries below ``prune`` · √(|a_ii| |a_jj|) are dropped before the hierarchy, the
+        smoothers and the Krylov mat-vecs see the matrix (round-off of the assembly,
+        :func:`wcm_core.prune.prune_roundoff`); 0 keeps every entry.
     label, hint : str
         Who solves and what to try instead, for the error message.
 
@@ -217,13 +221,14 @@ class ReusedAMG:
 
     def __init__(self, rtol, maxiter=400, rebuild_factor=1.5, strength="symmetric",
                  theta=0.0, smoother="gauss_seidel", max_coarse=50, single=False,
-                 label="linear solve", hint="try a direct solver"):
+                 prune=1e-12, label="linear solve", hint="try a direct solver"):
         self.rtol, self.maxiter, self.rule = rtol, maxiter, RebuildRule(rebuild_factor)
         self.strength = (("symmetric", {"theta": theta}) if strength == "symmetric"
                          else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 4.0}))
         self.pre, self.post = SMOOTHERS[smoother]
         self.max_coarse, self.label, self.hint = max_coarse, label, hint
         self.dtype = np.float32 if single else np.float64
+        self.prune = prune
         self.ml, self.key = None, None
         self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0}
 
@@ -270,13 +275,9 @@ class ReusedAMG:
         if symmetric:
             x, info, res = krylov.pcg(K, b, None, self.ml, rtol, self.maxiter)
             return x, info == 0, len(res) - 1
-        count = []
-        M = spla.LinearOperator(K.shape, dtype=float, matvec=lambda r: krylov.vcycle(
-            self.ml, np.asarray(r, dtype=float).ravel()))
-        x, info = spla.gmres(K, b, M=M, rtol=rtol, restart=100,
-                             maxiter=max(1, self.maxiter // 100),
-                             callback=lambda _: count.append(1), callback_type="pr_norm")
-        return x, info == 0, len(count)
+        x, its, rel = krylov.gmres(K, b, lambda r: krylov.vcycle(self.ml, r), rtol,
+                                   restart=100, maxiter=self.maxiter)
+        return x, True, its                 # (solve checks the true residual)
 
     def solve(self, K, b, near_null=None, rtol=None):
         """Solve K x = b; returns (x, Krylov iterations).
@@ -298,12 +299,16 @@ class ReusedAMG:
         RunError
             The Krylov solve did not reach ten times its tolerance on a fresh hierarchy.
         """
+        from .prune import prune_roundoff
+
         rtol = self.rtol if rtol is None else rtol
-        K = K.tocsr()
+        full = K.tocsr()
         self.stats["solves"] += 1
         nb = float(np.linalg.norm(b))
         if nb == 0.0:
             return np.zeros_like(b), 0
+        # the round-off entries of the assembly out: every sweep and mat-vec touches less
+        K = prune_roundoff(full, self.prune) if self.prune else full
         # the tangent is symmetric unless friction slips on the Coulomb branch
         symmetric = float(abs(K - K.T).max()) <= 1e-10 * float(abs(K).max())
         fresh = self.ml is None or self.key != (K.shape[0], symmetric)
@@ -319,7 +324,7 @@ class ReusedAMG:
             self._build(K, near_null, symmetric)
             fresh = True
             x, ok, its = self._krylov(K, b, symmetric, rtol)
-        rel = float(np.linalg.norm(b - K @ x)) / nb
+        rel = float(np.linalg.norm(b - full @ x)) / nb
         if not rel <= 10 * rtol:     # (also when CG stopped at its round-off floor)
             raise RunError(f"{self.label}: the AMG-Krylov solve stopped at relative "
                            f"residual {rel:.3g} after {its} iterations (target {rtol:g}); "

@@ -17,10 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from wcm_core.errors import RunError
-from wcm_core.krylov import vcycle
+from wcm_core.krylov import gmres, vcycle
 from wcm_core.linalg import RebuildRule, smoothed_aggregation, swap_fine_matrix
 
 #: pyamg's smoothed-aggregation default smoothers, set again after a fine-level swap
@@ -92,16 +91,10 @@ class BlockSolver:
             yp = vcycle(ms, r[nu:] - Gt @ yu)
             return np.concatenate([yu, yp])
 
-        M = spla.LinearOperator(J.shape, matvec=apply, dtype=float)
-        count = [0]
-
-        def cb(_):
-            count[0] += 1
-
-        sol, _ = spla.gmres(J, rhs, M=M, rtol=self.rtol, restart=self.restart,
-                            maxiter=self.maxiter, callback=cb, callback_type="pr_norm")
-        rel = float(np.linalg.norm(J @ sol - rhs)) / max(float(np.linalg.norm(rhs)), 1e-300)
-        return sol, count[0], rel
+        # right-preconditioned, stops at the true residual's round-off floor (scipy's
+        # gmres kept restarting there: 800 iterations for one solve at 324k unknowns)
+        return gmres(J, rhs, apply, self.rtol, restart=self.restart,
+                     maxiter=self.restart * self.maxiter)
 
     def solve(self, Kff, G, Gt, App, J, rhs, modes, nt=0):
         """Solve J sol = rhs; returns (sol, GMRES iterations).
