@@ -157,3 +157,22 @@ def test_pruned_roundoff_entries_leave_the_answer_and_the_iterations():
     assert k1 <= k0 + 1
     assert np.linalg.norm(Ar @ x1 - b) <= 1e-10 * np.linalg.norm(b)
     assert np.abs(x1 - x0).max() <= 1e-8 * np.abs(x0).max()
+
+
+def test_dropping_weak_couplings_from_the_hierarchy_keeps_the_answer_and_helps_thin_layers():
+    # layers coupled 1e-4 as weakly as in plane: theta = 0 aggregates across the layers
+    # (24 CG iterations); the hierarchy on the matrix without the weak couplings (their
+    # magnitude on the diagonal) solves each layer's 2D problem well (8 measured)
+    A = laplace3d(16, kz=1e-4)
+    b = np.linspace(1.0, 2.0, A.shape[0])
+    x0, k0 = ReusedAMG(1e-10, drop=0.0).solve(A, b)
+    amg = ReusedAMG(1e-10, drop=1e-3)
+    x1, k1 = amg.solve(A, b)
+    assert amg.ml.levels[0].A.nnz < A.nnz               # the hierarchy's matrix is sparser
+    assert k1 < 0.5 * k0
+    assert np.linalg.norm(A @ x1 - b) <= 1e-10 * np.linalg.norm(b)   # CG on the full A
+    assert np.abs(x1 - x0).max() <= 1e-8 * np.abs(x0).max()
+    # an isotropic matrix has nothing below the tolerance: the same hierarchy
+    B = laplace3d(12)
+    assert ReusedAMG(1e-10, drop=1e-3).solve(B, b[:B.shape[0]])[1] == \
+        ReusedAMG(1e-10).solve(B, b[:B.shape[0]])[1]

@@ -210,6 +210,10 @@ class ReusedAMG:
         Entries below ``prune`` · √(|a_ii| |a_jj|) are dropped before the hierarchy, the
         smoothers and the Krylov mat-vecs see the matrix (round-off of the assembly,
         :func:`wcm_core.prune.prune_roundoff`); 0 keeps every entry.
+    drop : float
+        The hierarchy and its smoothers are built on a sparser matrix: entries below
+        ``drop`` · √(|a_ii| |a_jj|) dropped, their magnitude added to the diagonal (the
+        Krylov iteration keeps the matrix pruned by ``prune`` only); 0: the same matrix.
     label, hint : str
         Who solves and what to try instead, for the error message.
 
@@ -221,14 +225,14 @@ class ReusedAMG:
 
     def __init__(self, rtol, maxiter=400, rebuild_factor=1.5, strength="symmetric",
                  theta=0.0, smoother="gauss_seidel", max_coarse=50, single=False,
-                 prune=1e-12, label="linear solve", hint="try a direct solver"):
+                 prune=1e-12, drop=0.0, label="linear solve", hint="try a direct solver"):
         self.rtol, self.maxiter, self.rule = rtol, maxiter, RebuildRule(rebuild_factor)
         self.strength = (("symmetric", {"theta": theta}) if strength == "symmetric"
                          else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 4.0}))
         self.pre, self.post = SMOOTHERS[smoother]
         self.max_coarse, self.label, self.hint = max_coarse, label, hint
         self.dtype = np.float32 if single else np.float64
-        self.prune = prune
+        self.prune, self.drop = prune, drop
         self.ml, self.key = None, None
         self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0}
 
@@ -309,19 +313,21 @@ class ReusedAMG:
             return np.zeros_like(b), 0
         # the round-off entries of the assembly out: every sweep and mat-vec touches less
         K = prune_roundoff(full, self.prune) if self.prune else full
+        # the preconditioner's matrix: weak couplings dropped, diagonally compensated
+        Kp = prune_roundoff(full, self.drop, compensate=True) if self.drop > self.prune else K
         # the tangent is symmetric unless friction slips on the Coulomb branch
         symmetric = float(abs(K - K.T).max()) <= 1e-10 * float(abs(K).max())
         fresh = self.ml is None or self.key != (K.shape[0], symmetric)
         if fresh:
-            self._build(K, near_null, symmetric)
+            self._build(Kp, near_null, symmetric)
         else:
-            swap_fine_matrix(self.ml, K.astype(self.dtype), self.pre, self.post)
+            swap_fine_matrix(self.ml, Kp.astype(self.dtype), self.pre, self.post)
         x, ok, its = self._krylov(K, b, symmetric, rtol)
         ok = ok and float(np.linalg.norm(b - K @ x)) <= 10 * rtol * nb
         spent = 0
         if not ok and not fresh:                 # stale hierarchy: rebuild, retry once
             spent = its
-            self._build(K, near_null, symmetric)
+            self._build(Kp, near_null, symmetric)
             fresh = True
             x, ok, its = self._krylov(K, b, symmetric, rtol)
         rel = float(np.linalg.norm(b - full @ x)) / nb

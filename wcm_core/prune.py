@@ -5,7 +5,9 @@ pair), also those that cancel to round-off: on the dry compaction stack (orthotr
 plies aligned with the axes) a third of the entries are below 1e-14 of
 √(|a_ii| |a_jj|). A Krylov iteration and a Gauss–Seidel sweep touch every stored entry;
 dropping those entries leaves the matrix equal to round-off and makes each iteration
-1.5–1.8× cheaper (docs/performance.md, "Large scenes: implicit forming").
+1.5–1.8× cheaper (docs/performance.md, "Large scenes: implicit forming"). With a larger
+tolerance and diagonal compensation the same function makes a sparser matrix for an
+AMG preconditioner alone (the Krylov iteration keeps the assembled one).
 
 >>> import numpy as np, scipy.sparse as sp
 >>> A = sp.csr_matrix(np.array([[4.0, 1e-20, 1.0], [1e-20, 4.0, 0.0], [1.0, 0.0, 4.0]]))
@@ -25,10 +27,11 @@ TOL = 1e-12
 
 
 @numba.njit(cache=True)
-def _prune(indptr, indices, data, diag, tol):
+def _prune(indptr, indices, data, diag, tol, compensate):
     n = len(indptr) - 1
     keep = np.empty(len(data), dtype=np.bool_)
     ptr = np.zeros(n + 1, dtype=indptr.dtype)
+    lost = np.zeros(n)
     for i in range(n):
         c = 0
         for k in range(indptr[i], indptr[i + 1]):
@@ -37,20 +40,25 @@ def _prune(indptr, indices, data, diag, tol):
             ok = j == i or v * v > tol * tol * abs(diag[i] * diag[j])
             keep[k] = ok
             c += ok
+            if not ok:
+                lost[i] += abs(v)
         ptr[i + 1] = ptr[i] + c
     m = ptr[n]
     ind = np.empty(m, dtype=indices.dtype)
     val = np.empty(m, dtype=data.dtype)
     q = 0
-    for k in range(len(data)):
-        if keep[k]:
-            ind[q] = indices[k]
-            val[q] = data[k]
-            q += 1
+    for i in range(n):
+        for k in range(indptr[i], indptr[i + 1]):
+            if keep[k]:
+                ind[q] = indices[k]
+                val[q] = data[k]
+                if compensate and indices[k] == i:
+                    val[q] += np.sign(data[k]) * lost[i]
+                q += 1
     return ptr, ind, val
 
 
-def prune_roundoff(A, tol=TOL):
+def prune_roundoff(A, tol=TOL, compensate=False):
     """A copy of CSR matrix A without the entries below ``tol`` · √(|a_ii| |a_jj|).
 
     Parameters
@@ -59,6 +67,10 @@ def prune_roundoff(A, tol=TOL):
         Square; converted to CSR.
     tol : float
         Relative drop tolerance (the diagonal is always kept).
+    compensate : bool
+        Add the dropped |a_ij| of each row to its diagonal (away from zero): for a
+        symmetric positive definite A the result stays so and bounds A from above, the
+        classical diagonal compensation of a preconditioner's matrix.
 
     Returns
     -------
@@ -68,7 +80,7 @@ def prune_roundoff(A, tol=TOL):
     if A.shape[0] == 0:
         return A
     diag = np.asarray(A.diagonal(), dtype=np.float64)
-    ptr, ind, val = _prune(A.indptr, A.indices, A.data, diag, float(tol))
+    ptr, ind, val = _prune(A.indptr, A.indices, A.data, diag, float(tol), bool(compensate))
     return sp.csr_matrix((val, ind, ptr), shape=A.shape)
 
 

@@ -152,6 +152,11 @@ SCHEMA = Section({
                                 "hierarchy (the Krylov iteration is double): single moves "
                                 "half the bytes per V-cycle, same iteration counts "
                                 "measured."),
+            "drop": Float(1e-3, "The hierarchy is built on the tangent without its "
+                          "couplings below drop · √(|K_ii| |K_jj|) (their magnitude added "
+                          "to the diagonal; the Krylov iteration keeps them): sparser "
+                          "V-cycles, fewer iterations on the ply stacks (0: off).", "1",
+                          ge=0, lt=1),
         }, "AMG preconditioner of the Newton correction (solver = \"amg\" or \"auto\" "
            "above the crossover)."),
         "step": Section({
