@@ -16,7 +16,9 @@ compare within a table; the 1-minute load average is printed with every row).
    - ``pardiso``       MKL PARDISO (nested dissection; the optional extra, skipped when
                        pypardiso is not installed),
    - ``amg``           smoothed-aggregation CG, the hierarchy reused across Newton
-                       iterations and load steps (the default above the crossover), and
+                       iterations and load steps (the default above the crossover),
+   - ``amg-keep``      the same before the weak couplings were dropped from the hierarchy
+                       (``amg.drop = 0``, round-off entries kept), and
    - ``amg-fresh``     the solver before this study: a new hierarchy every Newton
                        iteration, pyamg's default 500-block coarse level;
 
@@ -52,7 +54,7 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import child_runs  # noqa: E402  (benchmarks/child_runs.py, next to this script)
 import numpy as np  # noqa: E402
 
-SOLVERS = ("superlu", "superlu-mmd", "pardiso", "amg", "amg-fresh")
+SOLVERS = ("superlu", "superlu-mmd", "pardiso", "amg", "amg-keep", "amg-fresh")
 
 
 def compaction_scene(n, solver):
@@ -115,6 +117,8 @@ def _patch(variant, fs):
             return spla.splu((K + sp.diags(np.full(n, s))).tocsc(),
                              permc_spec="MMD_AT_PLUS_A").solve(b)
         fs.solve = solve
+    elif variant == "amg-keep":
+        fs.amg.drop = fs.amg.prune = 0.0
     elif variant == "amg-fresh":
         amg = fs.amg
         amg.max_coarse = 500
@@ -132,7 +136,8 @@ def forming_case(n, variant):
     """One dry compaction run; returns its measurements."""
     from wcm_core import Simulation
 
-    solver = {"superlu-mmd": "superlu", "amg-fresh": "amg"}.get(variant, variant)
+    solver = {"superlu-mmd": "superlu", "amg-fresh": "amg", "amg-keep": "amg"}.get(variant,
+                                                                                 variant)
     sim = Simulation(compaction_scene(n, solver))
     f = next(m for m in sim.submodels if m.section == "forming")
     it = f.implicit
@@ -141,16 +146,17 @@ def forming_case(n, variant):
     tm.wrap(it, "evaluate", "evaluate")
     tm.wrap(it, "tangent", "tangent")
     tm.wrap(it.solver, "solve", "solve")
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     while not sim.done:
         sim.step()
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     s = sim.finish().summary["submodels"]["forming"]
     its = s["newton_iterations"]
     u = f.x[:, 2] - f.X[:, 2]
     np.save(f"/tmp/implicit_scaling_u_{n}_{variant}.npy", u)
     return {"nodes": sim.mesh.n_nodes, "dofs": int(it.free.sum()), "iterations": its,
-            "wall": wall, "per_it": wall / its, "krylov": s["krylov_iterations"],
+            "wall": wall, "per_it": wall / its, "cpu_it": cpu / its,
+            "krylov": s["krylov_iterations"],
             "solves": s["linear_solves"], "kmax": s.get("max_krylov_iterations", 0),
             "builds": s.get("amg_builds", 0), "mem": peak_mb(),
             **{k: v / its for k, v in tm.t.items()}}
@@ -191,12 +197,12 @@ def run_child(args):
     return child_runs.run_child(__file__, args)
 
 
-def exponent(rows):
+def exponent(rows, key="per_it"):
     """Least-squares slope of log(cost per Newton iteration) on log(dofs)."""
     if len(rows) < 2:
         return float("nan")
     d = np.log([r["dofs"] for r in rows])
-    c = np.log([r["per_it"] for r in rows])
+    c = np.log([r[key] for r in rows])
     return float(np.polyfit(d, c, 1)[0])
 
 
@@ -230,7 +236,8 @@ def main(argv=None):
           f"{time.strftime('%Y-%m-%d %H:%M')}, threads: BLAS "
           f"{os.environ['OPENBLAS_NUM_THREADS']}, MKL {os.environ['MKL_NUM_THREADS']}, "
           f"numba {os.environ['NUMBA_NUM_THREADS']}", flush=True)
-    print(f"{'n':>4} {'dofs':>7} {'solver':>11} {'Newton':>6} {'s/iter':>8} {'eval':>6} "
+    print(f"{'n':>4} {'dofs':>7} {'solver':>11} {'Newton':>6} {'s/iter':>8} {'cpu/it':>7} "
+          f"{'eval':>6} "
           f"{'tangent':>7} {'solve':>7} {'Kry/sol':>7} {'Kry max':>7} {'builds':>6} "
           f"{'MB':>6} {'load':>5} {'|du|/|u|':>8}", flush=True)
     rows = {s: [] for s in solvers}
@@ -255,11 +262,14 @@ def main(argv=None):
             du = float(np.abs(u - ref).max() / np.abs(ref).max())
             kps = r["krylov"] / max(r["solves"], 1)
             print(f"{n:>4} {r['dofs']:>7} {s:>11} {r['iterations']:>6} {r['per_it']:>8.3f} "
-                  f"{r['evaluate']:>6.3f} {r['tangent']:>7.3f} {r['solve']:>7.3f} "
+                  f"{r['cpu_it']:>7.3f} {r['evaluate']:>6.3f} {r['tangent']:>7.3f} "
+                  f"{r['solve']:>7.3f} "
                   f"{kps:>7.1f} {r['kmax']:>7} {r['builds']:>6} {r['mem']:>6.0f} "
                   f"{r['load']:>5.1f} {du:>8.1e}", flush=True)
     print("growth exponent of s/iter with dofs: " + ", ".join(
         f"{s} {exponent(v):.2f}" for s, v in rows.items() if len(v) >= 2), flush=True)
+    print("growth exponent of CPU s/iter with dofs: " + ", ".join(
+        f"{s} {exponent(v, 'cpu_it'):.2f}" for s, v in rows.items() if len(v) >= 2), flush=True)
 
     print("\n2. monolithic u-p, squeeze strip nx x nx/4 x 2 (in-plane blocked), two "
           "coupling steps", flush=True)

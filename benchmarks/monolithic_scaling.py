@@ -25,7 +25,7 @@ largest pressure difference to the direct solve (or to the fresh block solve abo
 Jacobian H = ∂(A p − b)/∂x (``newton.geometry_jacobian``) on the direct solve.
 
 Usage: python benchmarks/monolithic_scaling.py [--sizes 56 112 224 460] [--direct-max 30000]
-       [--geometry 40 80] [--quick]
+       [--geometry 40 80] [--flow-solver direct|amg] [--quick]
 """
 
 from __future__ import annotations
@@ -42,11 +42,13 @@ import child_runs  # noqa: E402  (benchmarks/child_runs.py, next to this script)
 import numpy as np  # noqa: E402
 
 
-def strip_scene(nx, solver, geometry=True):
-    """The nx × nx/4 × 2 squeeze strip, monolithic, with the linear solver ``solver``."""
+def strip_scene(nx, solver, geometry=True, flow_solver="direct"):
+    """The nx × nx/4 × 2 squeeze strip, monolithic, with the linear solver ``solver``
+    (and ``flow_solver`` for the flow's own step after each converged coupling step)."""
     from wcm_coupling.cases import squeeze_strip_scene
 
     sc = squeeze_strip_scene("blocked", nx=nx, end=0.1, dt=0.05)
+    sc["flow"]["solver"] = {"kind": flow_solver}
     sc["mesh"]["elements"] = [nx, nx // 4]
     sc["mesh"]["size"] = [100.0, 100.0 * (nx // 4) / nx]
     sc["forming"] = {"integrator": "implicit"}
@@ -57,7 +59,7 @@ def strip_scene(nx, solver, geometry=True):
     return sc
 
 
-def case(nx, solver, geometry=True):
+def case(nx, solver, geometry=True, flow_solver="direct"):
     """One run in this process; returns its measurements."""
     import resource
 
@@ -66,7 +68,7 @@ def case(nx, solver, geometry=True):
 
     MonolithicCoupling.reuse_block_hierarchy = solver not in ("fresh", "old")
     MonolithicCoupling.block_schur_strength = "symmetric" if solver == "old" else "evolution"
-    sim = Simulation(strip_scene(nx, solver, geometry))
+    sim = Simulation(strip_scene(nx, solver, geometry, flow_solver))
     t0, c0 = time.perf_counter(), time.process_time()
     while not sim.done:
         sim.step()
@@ -110,11 +112,14 @@ def main(argv=None):
     ap.add_argument("--geometry", type=int, nargs="*", default=[40, 80],
                     help="sizes of the table with/without the geometry Jacobian")
     ap.add_argument("--quick", action="store_true", help="sizes 16 24, geometry 16 (CI)")
+    ap.add_argument("--flow-solver", default="direct", choices=("direct", "amg"),
+                    help="the flow's pressure solver (its own step after each coupling "
+                         "step; direct: SuperLU, 16 %% of the time at 324k unknowns)")
     ap.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        nx, solver, geo = args.child
-        print(json.dumps(case(int(nx), solver, geo == "1")))
+        nx, solver, geo, flow = (args.child + ["direct"])[:4]
+        print(json.dumps(case(int(nx), solver, geo == "1", flow)))
         return
     if args.quick:
         args.sizes, args.geometry = [16, 24], [16]
@@ -132,7 +137,7 @@ def main(argv=None):
             unknowns = 2 * 3 * (nx + 1) * (nx // 4 + 1)   # u_z and p
             if s == "direct" and unknowns > args.direct_max:
                 continue
-            r = run_child([nx, s, 1])
+            r = run_child([nx, s, 1, args.flow_solver])
             if r is None:
                 print(f"{nx:>4} {'':>8} {s:>6} failed", flush=True)
                 continue
