@@ -17,8 +17,11 @@ compare within a table; the 1-minute load average is printed with every row).
                        pypardiso is not installed),
    - ``amg``           smoothed-aggregation CG, the hierarchy reused across Newton
                        iterations and load steps (the default above the crossover),
-   - ``amg-keep``      the same before the weak couplings were dropped from the hierarchy
-                       (``amg.drop = 0``, round-off entries kept), and
+   - ``amg-smoothed``  the same with pyamg's smoothed prolongator
+                       (``amg.prolongator = "smoothed"``),
+   - ``amg-keep``      smoothed, and neither weak couplings dropped from the hierarchy
+                       (``amg.drop = 0``) nor round-off entries pruned: the default
+                       before 2026-12-17 06:00, and
    - ``amg-fresh``     the solver before this study: a new hierarchy every Newton
                        iteration, pyamg's default 500-block coarse level;
 
@@ -54,7 +57,8 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import child_runs  # noqa: E402  (benchmarks/child_runs.py, next to this script)
 import numpy as np  # noqa: E402
 
-SOLVERS = ("superlu", "superlu-mmd", "pardiso", "amg", "amg-keep", "amg-fresh")
+SOLVERS = ("superlu", "superlu-mmd", "pardiso", "amg", "amg-smoothed", "amg-keep",
+           "amg-fresh")
 
 
 def compaction_scene(n, solver):
@@ -117,10 +121,15 @@ def _patch(variant, fs):
             return spla.splu((K + sp.diags(np.full(n, s))).tocsc(),
                              permc_spec="MMD_AT_PLUS_A").solve(b)
         fs.solve = solve
+    elif variant == "amg-smoothed":
+        fs.amg.smooth = True
     elif variant == "amg-keep":
         fs.amg.drop = fs.amg.prune = 0.0
+        fs.amg.smooth = True
     elif variant == "amg-fresh":
         amg = fs.amg
+        amg.drop = amg.prune = 0.0
+        amg.smooth = True
         amg.max_coarse = 500
         amg.pre = amg.post = ("block_gauss_seidel", {"sweep": "symmetric"})
         orig = amg.solve
@@ -136,8 +145,8 @@ def forming_case(n, variant):
     """One dry compaction run; returns its measurements."""
     from wcm_core import Simulation
 
-    solver = {"superlu-mmd": "superlu", "amg-fresh": "amg", "amg-keep": "amg"}.get(variant,
-                                                                                 variant)
+    solver = "amg" if variant.startswith("amg") else {"superlu-mmd": "superlu"}.get(variant,
+                                                                                   variant)
     sim = Simulation(compaction_scene(n, solver))
     f = next(m for m in sim.submodels if m.section == "forming")
     it = f.implicit

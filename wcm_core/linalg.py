@@ -210,6 +210,11 @@ class ReusedAMG:
         Entries below ``prune`` · √(|a_ii| |a_jj|) are dropped before the hierarchy, the
         smoothers and the Krylov mat-vecs see the matrix (round-off of the assembly,
         :func:`wcm_core.prune.prune_roundoff`); 0 keeps every entry.
+    smooth : bool
+        Smoothed aggregation (pyamg's Jacobi-smoothed prolongator); False: plain
+        aggregation, the tentative prolongator from the near-null space alone (a tenth
+        of the set-up and sparser coarse levels; as many iterations on the ply stacks
+        once the weak couplings are dropped, docs/performance.md).
     drop : float
         The hierarchy and its smoothers are built on a sparser matrix: entries below
         ``drop`` · √(|a_ii| |a_jj|) dropped, their magnitude added to the diagonal (the
@@ -225,14 +230,15 @@ class ReusedAMG:
 
     def __init__(self, rtol, maxiter=400, rebuild_factor=1.5, strength="symmetric",
                  theta=0.0, smoother="gauss_seidel", max_coarse=50, single=False,
-                 prune=1e-12, drop=0.0, label="linear solve", hint="try a direct solver"):
+                 prune=1e-12, drop=0.0, smooth=True, label="linear solve",
+                 hint="try a direct solver"):
         self.rtol, self.maxiter, self.rule = rtol, maxiter, RebuildRule(rebuild_factor)
         self.strength = (("symmetric", {"theta": theta}) if strength == "symmetric"
                          else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 4.0}))
         self.pre, self.post = SMOOTHERS[smoother]
         self.max_coarse, self.label, self.hint = max_coarse, label, hint
         self.dtype = np.float32 if single else np.float64
-        self.prune, self.drop = prune, drop
+        self.prune, self.drop, self.smooth = prune, drop, smooth
         self.ml, self.key = None, None
         self.stats = {"builds": 0, "solves": 0, "iterations": 0, "total_iterations": 0}
 
@@ -243,7 +249,8 @@ class ReusedAMG:
         self.ml = smoothed_aggregation(K, B=B, symmetry="hermitian" if symmetric
                                        else "nonsymmetric", strength=self.strength,
                                        presmoother=self.pre, postsmoother=self.post,
-                                       max_coarse=self.max_coarse)
+                                       max_coarse=self.max_coarse,
+                                       **({} if self.smooth else {"smooth": None}))
         if self.dtype != np.float64:
             # built in double (pyamg's float32 tentative prolongator turned aggregates
             # with fewer free components than modes into NaN), then cast

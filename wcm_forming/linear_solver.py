@@ -40,7 +40,7 @@ CROSSOVER = {"superlu": 4000, "pardiso": 6000}
 #: the [forming.implicit.amg] defaults (tests and the doctest build a solver without a scene)
 AMG_DEFAULTS = {"strength": "symmetric", "theta": 0.0, "smoother": "gauss_seidel",
                 "max_coarse": 50, "rebuild_factor": 1.5, "maxiter": 400,
-                "precision": "single", "drop": 1e-3}
+                "precision": "single", "drop": 1e-3, "prolongator": "unsmoothed"}
 
 
 def pardiso_available():
@@ -138,6 +138,7 @@ class FormingSolver:
                              rebuild_factor=a["rebuild_factor"], strength=a["strength"],
                              theta=a["theta"], smoother=a["smoother"],
                              max_coarse=a["max_coarse"], drop=a["drop"],
+                             smooth=a["prolongator"] == "smoothed",
                              single=a["precision"] == "single", label=label, hint=hint)
         self.stats = {"solves": 0, "direct": 0, "krylov_iterations": 0, "amg_builds": 0,
                       "max_krylov_iterations": 0}

@@ -157,6 +157,11 @@ SCHEMA = Section({
                           "to the diagonal; the Krylov iteration keeps them): sparser "
                           "V-cycles, fewer iterations on the ply stacks (0: off).", "1",
                           ge=0, lt=1),
+            "prolongator": Choice(("unsmoothed", "smoothed"), "unsmoothed", "Plain "
+                                  "aggregation (the rigid modes on each aggregate) or "
+                                  "smoothed aggregation (one Jacobi step on it): smoothing "
+                                  "took 10x the set-up for the same iterations on the ply "
+                                  "stacks."),
         }, "AMG preconditioner of the Newton correction (solver = \"amg\" or \"auto\" "
            "above the crossover)."),
         "step": Section({
