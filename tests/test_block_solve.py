@@ -91,3 +91,21 @@ def test_a_changed_matrix_reuses_then_rebuilds_when_iterations_grow():
     sol, again = bs.solve(K2, G, Gt, A, J2, rhs, modes)
     assert bs.stats["builds"] == 2 and again <= bs.factor * first
     assert np.linalg.norm(J2 @ sol - rhs) <= 10 * 1e-10 * np.linalg.norm(rhs)
+
+
+def test_gmres_reaches_the_true_residual_and_stops_at_its_roundoff_floor():
+    import scipy.sparse.linalg as spla
+
+    from wcm_core.krylov import gmres
+
+    n = 400
+    A = sp.diags([-1.0, 2.05, -0.8], [-1, 0, 1], shape=(n, n), format="csr")
+    b = np.linspace(1.0, 2.0, n)
+    d = 1.0 / A.diagonal()
+    x, its, rel = gmres(A, b, lambda r: d * r, 1e-10, restart=20, maxiter=2000)
+    assert rel <= 1e-10 and np.linalg.norm(b - A @ x) <= 1e-10 * np.linalg.norm(b)
+    # a target below round-off: an exact preconditioner converges in a few iterations,
+    # then the floor stops the iteration (scipy's gmres restarts up to maxiter there)
+    lu = spla.splu(A.tocsc())
+    x, its, rel = gmres(A, b, lu.solve, 1e-20, restart=20, maxiter=2000)
+    assert its <= 10 and rel <= 1e-14
