@@ -114,7 +114,7 @@ def main(argv=None):
     ap.add_argument("--quick", action="store_true", help="sizes 16 24, geometry 16 (CI)")
     ap.add_argument("--flow-solver", default="direct", choices=("direct", "amg"),
                     help="the flow's pressure solver (its own step after each coupling "
-                         "step; direct: SuperLU, 16 %% of the time at 324k unknowns)")
+                         "step after each coupling step; the strip's default: direct)")
     ap.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
