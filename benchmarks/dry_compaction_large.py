@@ -6,13 +6,18 @@ prints wall and CPU time (the CPU time of this process tells the cost on a share
 machine), Newton and Krylov iterations, AMG builds, peak resident memory and
 the machine's load. BLAS single-threaded as in benchmarks/implicit_scaling.py.
 
+With ``--sizes 30 65 130`` every size runs in its own process (``--solvers`` each) and
+the growth exponent of the CPU time per Newton iteration and per second of process with
+the unknowns is printed per solver (least squares on log–log).
+
 Usage: python benchmarks/dry_compaction_large.py [--end 0.3] [--elements 130]
-       [--solver auto] [--quick]
+       [--solver auto] [--sizes 30 65 130 [--solvers auto superlu]] [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import time
@@ -29,7 +34,14 @@ def main(argv=None):
     ap.add_argument("--elements", type=int, default=None, help="elements per side")
     ap.add_argument("--solver", default=None, help="forming.implicit.solver")
     ap.add_argument("--quick", action="store_true", help="12 x 12 elements, 0.2 s (CI)")
+    ap.add_argument("--sizes", type=int, nargs="+", help="elements per side, one process each")
+    ap.add_argument("--solvers", nargs="+", default=["auto"], help="with --sizes")
+    ap.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.sizes:
+        return growth(args)
+    if args.child:
+        args.elements, args.solver = int(args.child[0]), args.child[1]
     import tomllib
 
     from wcm_core import Simulation
@@ -73,6 +85,40 @@ def main(argv=None):
           f"{mem:.0f} MB, load {os.getloadavg()[0]:.1f}")
     d = f.diagnostics()
     print(f"punch force {d['punch.force_normal']:.4g} N at t = {sim.t:g} s")
+    if args.child:
+        print(json.dumps({"unknowns": int(it.free.sum()), "cpu": cpu, "newton": its,
+                          "krylov": s["krylov_iterations"], "solves": s["linear_solves"],
+                          "mem": mem, "force": float(d["punch.force_normal"])}))
+
+
+def growth(args):
+    """Run every size and solver in its own process; print a table and the exponents."""
+    import child_runs  # benchmarks/child_runs.py, next to this script
+    import numpy as np
+
+    print(f"{'elements':>8} {'unknowns':>8} {'solver':>8} {'Newton':>6} {'CPU s/it':>8} "
+          f"{'CPU s/1 s':>9} {'Kry/sol':>7} {'MB':>6} {'load':>5} {'force N':>8}", flush=True)
+    rows = {s: [] for s in args.solvers}
+    for n in args.sizes:
+        for solver in args.solvers:
+            r = child_runs.run_child(__file__, [n, solver, "--end", args.end])
+            if r is None:
+                print(f"{n:>8} {solver:>8} failed", flush=True)
+                continue
+            r["per_it"] = r["cpu"] / max(r["newton"], 1)
+            r["per_s"] = r["cpu"] / args.end
+            rows[solver].append(r)
+            print(f"{n * n * 6:>8} {r['unknowns']:>8} {solver:>8} {r['newton']:>6} "
+                  f"{r['per_it']:>8.2f} {r['per_s']:>9.1f} "
+                  f"{r['krylov'] / max(r['solves'], 1):>7.1f} {r['mem']:>6.0f} "
+                  f"{r['load']:>5.1f} {r['force']:>8.4g}", flush=True)
+    for solver, rs in rows.items():
+        if len(rs) >= 2:
+            x = np.log([r["unknowns"] for r in rs])
+            e1 = np.polyfit(x, np.log([r["per_it"] for r in rs]), 1)[0]
+            e2 = np.polyfit(x, np.log([r["per_s"] for r in rs]), 1)[0]
+            print(f"growth exponent with unknowns, {solver}: CPU per Newton iteration "
+                  f"{e1:.2f}, CPU per second of process {e2:.2f}", flush=True)
 
 
 if __name__ == "__main__":
