@@ -24,6 +24,7 @@ from wcm_core.schema import (
     Vector,
 )
 
+from . import film_model as _film
 from . import solver as _solver
 
 
@@ -71,6 +72,7 @@ SCHEMA = Section({
     "solver": _solver.SCHEMA,
     "front_probes": SectionList(FRONT_PROBE, "Lines along which the flow-front position "
                                 "is reported (history.csv)."),
+    "film": _film.SCHEMA,
 }, "Resin flow (Darcy) and filling. Present: the flow submodel runs.")
 
 
@@ -120,6 +122,13 @@ def scene_problems(params, mesh):
     for i, name in enumerate(params["initial_fill"]):
         if mesh.has_region(name) and mesh.region_nodes(name).size == 0:
             problems.append((f"flow.initial_fill[{i}]", f"region '{name}' has no nodes"))
+    film = params.get("film")
+    if film is not None:
+        problems += _film.scene_problems(film, mesh)
+        if params["source"] == "volume_rate":
+            problems.append(("flow.source", "flow.film needs source = "
+                             "\"pore_volume_change\" (the film's ∂h/∂t is a change of the "
+                             "film nodes' volumes, not in 'volume_rate')"))
     if problems:
         return problems
     pressure_inlets = [i for i in params["inlets"] if i["pressure"] is not None]

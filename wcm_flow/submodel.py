@@ -32,6 +32,7 @@ from . import solver as _solver
 from .assembly import DarcyPattern
 from .element_volumes import volumes as element_volumes
 from .fill import FrontProbe, fill_step_limit, limit_front_outflow, positive_couplings
+from .film_model import FilmModel
 from .geometry_jacobian import GeometryJacobian
 from .inlets import Boundary
 from .permeability import make_law, permeability_tensors
@@ -101,6 +102,9 @@ class FlowSubmodel(Submodel):
             registry.require(name, by=self.section)
         if self.params["source"] == "volume_rate":
             registry.require("volume_rate", by=self.section)
+        if self.params.get("film") is not None:
+            registry.declare("film_thickness", "node", (), "mm", self.section,
+                             "Thickness of the superficial resin film (0 off the film)")
 
     def setup(self, registry, mesh):
         super().setup(registry, mesh)
@@ -115,6 +119,10 @@ class FlowSubmodel(Submodel):
             self.rho_g = p["resin_density"] * np.asarray(registry.read("gravity"), dtype=float)
         # every submodel has declared its fields by now, whatever its order
         self.rigid = not any(registry.has(f) for f in GEOMETRY_FIELDS)
+        self.film, self._t_geo = None, 0.0
+        if p.get("film") is not None:   # the film's gap changes in time: never cached
+            self.film = FilmModel(p["film"], self.scene, mesh, self.pattern, p["viscosity"])
+            self.rigid = False
         self._cache = None
         self._jacobian = None   # GeometryJacobian, built on first use (monolithic)
         self._system = None     # (geometry it was assembled on, assembly) of saturated_system
@@ -128,6 +136,11 @@ class FlowSubmodel(Submodel):
         self.t = 0.0
         self.resin = ResinVolumes(geo["asm"].pore_volume, initially_filled(p, mesh),
                                   self.boundary.pressure_nodes, p["fill_tolerance"])
+        if self.film is not None:       # the pools laid on the surface
+            pool = self.film.pool_resin(geo["x"], geo["asm"].pore_volume - self.resin.volume)
+            self.resin.volume += pool
+            self.resin.initial += float(pool.sum())
+            self.resin.mark_filled(self.resin.pore)
         self.p = np.zeros(mesh.n_nodes)
         pin = self.boundary.pressure_nodes
         self.p[pin] = self.boundary.pressure(0.0)[pin]
@@ -160,6 +173,8 @@ class FlowSubmodel(Submodel):
         kmu = permeability_tensors(self.law, phi, frames) / self.params["viscosity"]
         t1 = time.perf_counter()
         asm = self.pattern.assemble(x, kmu, phi, self.rho_g)
+        if self.film is not None:       # film conductance and volumes at the step end
+            asm = self.film.augment(asm, x, self._t_geo)
         self.timings["geometry"] += t1 - t0
         self.timings["assembly"] += time.perf_counter() - t1
         geo = {"x": x, "phi": phi, "kmu": kmu, "asm": asm,
@@ -261,9 +276,11 @@ class FlowSubmodel(Submodel):
             The skeleton's volume source on this geometry (mm³/s): the pore-volume change
             over the step or the published ``volume_rate`` (:attr:`source_is_pore_volume`).
         """
+        self._t_geo = t + dt
         geo = self._assemble()
         if not self.rigid:   # geometry_jacobian at the same iterate reuses this assembly
-            self._system = ([np.array(a, copy=True) for a in self._geometry()], geo)
+            self._system = ([np.array(a, copy=True) for a in self._geometry()], geo,
+                            self._t_geo)
         asm = geo["asm"]
         data = asm.data
         t1 = t + dt
@@ -300,7 +317,7 @@ class FlowSubmodel(Submodel):
     def _current_assembly(self):
         """The assembly of the last :meth:`saturated_system` if the geometry has not moved
         since (the converged Newton iterate), else a new one."""
-        if self._system is not None and all(
+        if self._system is not None and self._system[2] == self._t_geo and all(
                 np.array_equal(a, b) for a, b in zip(self._system[0], self._geometry())):
             return self._system[1]
         return self._assemble()
@@ -349,6 +366,7 @@ class FlowSubmodel(Submodel):
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):
         self._reset_timings()
+        self._t_geo = t + dt
         geo = self._current_assembly()
         tu = time.perf_counter()
         asm = geo["asm"]
@@ -435,6 +453,8 @@ class FlowSubmodel(Submodel):
         r.publish("resin_volume_vented", np.asarray(self.resin.vented), sec)
         r.publish("resin_volume_injected", np.asarray(self.resin.injected), sec)
         r.publish("resin_volume_initial", np.asarray(self.resin.initial), sec)
+        if self.film is not None:
+            r.publish("film_thickness", self.film.h.copy(), sec)
 
     def diagnostics(self):
         resin = self.resin
@@ -461,10 +481,13 @@ class FlowSubmodel(Submodel):
         f = resin.fill_factor()
         for pr in self.probes:
             d[f"front.{pr.name}"] = pr.position(f)
+        if self.film is not None:
+            d.update(self.film.diagnostics(self._geo["x"], self.p, f))
         return d
 
     def history_units(self):
-        return {"resin_volume*": "mm^3", "balance_error": "1", "filled_fraction": "1",
+        film = {} if self.film is None else self.film.history_units()
+        return {**film, "resin_volume*": "mm^3", "balance_error": "1", "filled_fraction": "1",
                 "pressure_max": "MPa", "inlet*_pressure": "MPa", "front.*": "mm",
                 "substeps": "1", "solves": "1", "cg_iterations*": "1", "amg_rebuilds": "1",
                 "solver_residual": "1"}
