@@ -20,7 +20,6 @@ import pytest
 import scipy.sparse.linalg as sla
 
 import wcm_core
-from wcm_core.errors import SceneError
 from wcm_core.mesh import stack_mesh
 from wcm_flow.film import FilmOperator
 
@@ -178,3 +177,32 @@ def test_resin_conserved_across_film_and_stack_with_a_moving_front():
     below = flow.resin.volume[~top].sum()
     assert below > 1.0                                     # ... and leaked into the stack
     assert flow.diagnostics()["film.pressure_max"] > 0
+
+
+def test_film_geometry_jacobian_against_central_differences():
+    """The film's part of ∂(A p + s − b)/∂x (thickness through the gap) is exact."""
+    sc = rigid_stack_scene({"gap": [[0.0, 0.3], [1.0, 0.2]]},
+                           {"permeability": {"law": "constant", "K1": 1e-6},
+                            "initial_fill": ["all"], "vents": ["left"]}, step=0.1)
+    sc["motion"] = {"closing_velocity": 0.05}
+    sim = wcm_core.Simulation(sc, mesh=stack_mesh((4.0, 3.0), (4, 3), [0.5, 0.5]))
+    sim.step()
+    flow = next(s for s in sim.submodels if s.section == "flow")
+    reg = sim.registry
+    x0 = np.array(reg.read("coordinates"))
+    rng = np.random.default_rng(3)
+    p = rng.uniform(0.0, 1e-3, sim.mesh.n_nodes)
+    t, dt = sim.t, 0.1
+
+    def residual(x):
+        reg.write("coordinates", x)
+        A, b, _, _, s = flow.saturated_system(t, dt)
+        return A @ p - b + flow.film.volume / dt     # the film's part of s only
+
+    residual(x0)
+    H = flow.geometry_jacobian(t, dt, p)
+    dx = rng.normal(size=x0.shape) * 1e-6
+    dx[:, :2] = 0.0                                  # the film sees the normal motion
+    fd = (residual(x0 + dx) - residual(x0 - dx)) / 2.0
+    reg.write("coordinates", x0)
+    assert np.abs(H @ dx.ravel() - fd).max() < 1e-6 * np.abs(fd).max()

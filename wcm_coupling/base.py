@@ -345,6 +345,10 @@ class TwoWayCoupling(CouplingScheme):
         held = np.zeros(self.mesh.n_nodes)
         for faces in self.contact_faces().values():
             held[faces.ravel()] = 1.0
+        film = self.registry.get("film_thickness") if self.registry.has(
+            "film_thickness") else None
+        if film is not None:   # a resin film fills the gap there: the stack may leave the tool
+            held[np.asarray(film) > 0.0] = 0.0
         self.registry.publish("contact_held", held, "coupling")
 
     def publish_stabilisation(self, factor):

@@ -123,6 +123,23 @@ class FilmOperator:
         np.add.at(out, self._pos, self.element_matrices(x, h, mu).ravel())
         return out
 
+    def thickness_jacobian(self, x, h, mu, p, step):
+        """∂(C p + V/Δt)/∂h (n × n CSR): how the film's flux and volume rate change with
+        the nodal thickness (the metric held fixed; Δt = ``step``).
+
+        ∂(C p)_a/∂h_b = ∫ (3 h²/(12 μ)) N_b ∇_s N_a · ∇_s p da,
+        ∂V_a/∂h_b = ∫ N_a N_b da.
+        """
+        inv, jac = self._metric(x)
+        hq = (self._n @ np.asarray(h, dtype=float)[self.quads].T).T          # (k, q)
+        pe = np.asarray(p, dtype=float)[self.quads]                         # (k, 4)
+        gp = np.einsum("qbl,kb->kql", self._dn, pe)                          # dp/dξ
+        flux = np.einsum("qaj,kqjl,kql->kqa", self._dn, inv, gp)             # ∇N_a·∇p
+        c = 3.0 * hq**2 / (12.0 * mu) * jac
+        ke = np.einsum("kq,kqa,qb->kab", c, flux, self._n)
+        ke += np.einsum("kq,qa,qb->kab", jac / step, self._n, self._n)
+        return sp.csr_matrix((ke.ravel(), (self._rows, self._cols)), shape=(self.n, self.n))
+
     def surface_gradient(self, x, p):
         """∇_s p at each quad's centre (k, 3), MPa/mm."""
         n0, dn0 = _shape(np.zeros((1, 2)))

@@ -2,8 +2,9 @@
 
 The film needs one thing of the tool: the gap g(x, t) ≥ 0 along the surface normal
 between each film node x (the stack surface on the registry's current ``coordinates``)
-and the tool surface at time t. Every source here has the same method
-``gap(x, t) -> (k,)`` for the film's nodes, so a shaped tool only adds a class:
+and the tool surface at time t. Every source here has the same two methods,
+``gap(x, t) -> (k,)`` for the film's nodes and ``gradient(x, t) -> (k, 3)`` (∂g/∂x, for
+the monolithic Newton), so a shaped tool only adds a class:
 
 - :class:`PlaneToolGap`: a rigid plane of the scene's ``[[tools]]`` with prescribed
   motion (``velocity`` or ``displacement``), gap = (x − p(t))·n, n pointing from the tool
@@ -79,6 +80,10 @@ class PlaneToolGap:
         """Gap (k,) between the film nodes at positions x (n, 3) and the plane (mm)."""
         return (np.asarray(x)[self.nodes] - self.point(t)) @ self.normal
 
+    def gradient(self, x, t):
+        """∂gap/∂x (k, 3) at the film nodes: the tool normal."""
+        return np.broadcast_to(self.normal, (len(self.nodes), 3))
+
 
 class PrescribedGap:
     """A flat tool at the prescribed distance g(t) above the film's highest node.
@@ -95,6 +100,12 @@ class PrescribedGap:
         """Gap (k,) of the film nodes at positions x (n, 3) at time t (mm)."""
         g = float(evaluate_history(self.history, t))
         return g + self.z_top - np.asarray(x)[self.nodes, 2]
+
+    def gradient(self, x, t):
+        """∂gap/∂x (k, 3) at the film nodes: −e_z."""
+        out = np.zeros((len(self.nodes), 3))
+        out[:, 2] = -1.0
+        return out
 
 
 def make_gap(params, scene, mesh, nodes):

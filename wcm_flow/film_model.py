@@ -19,6 +19,7 @@ The resin pools laid on the surface at t = 0 (``pool``) are the film's initial r
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 
 from wcm_core.errors import SceneError
 from wcm_core.schema import Float, History, Region, Section, SectionList, Str, Vector
@@ -145,6 +146,23 @@ class FilmModel:
         self.h, self.volume, self.area = h, vol, area
         self._last = (asm, t, np.array(x, copy=True), out)
         return out
+
+    def geometry_jacobian(self, x, t, p, step):
+        """∂(C p + V/Δt)/∂x (n × 3n CSR) through the thickness h(x) = max(gap(x), h_min):
+        the film's part of the flow's :meth:`~wcm_flow.submodel.FlowSubmodel.geometry_jacobian`
+        (the source's film volume included, since the skeleton's pore-volume block does
+        not know it). Zero where the film is at its minimum thickness."""
+        h = self.thickness(x, t)
+        dh = np.zeros((self.mesh.n_nodes, 3))
+        g = self.gap.gap(x, t)
+        dh[self.nodes] = np.where((g > self.params["min_thickness"])[:, None],
+                                  self.gap.gradient(x, t), 0.0)
+        J = self.op.thickness_jacobian(x, h, self.mu, p, step).tocoo()
+        n = self.mesh.n_nodes
+        rows = np.repeat(J.row, 3)
+        cols = (3 * J.col[:, None] + np.arange(3)).ravel()
+        vals = (J.data[:, None] * dh[J.col]).ravel()
+        return sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * n))
 
     def pool_resin(self, x, capacity):
         """Resin volume (n,) of the pools at t = 0, by area over their footprints.

@@ -360,8 +360,11 @@ class FlowSubmodel(Submodel):
         wet = self.resin.filled[self.mesh.cells].all(axis=1)
         if self._jacobian is None:
             self._jacobian = GeometryJacobian(self.mesh.cells, self.mesh.n_nodes)
-        return self._jacobian.matrix(x, p, geo["kmu"], dkmu_dv, tau=tau_dt,
-                                     dp=np.asarray(p) - p_ref, rho_g=self.rho_g, wet=wet)
+        H = self._jacobian.matrix(x, p, geo["kmu"], dkmu_dv, tau=tau_dt,
+                                  dp=np.asarray(p) - p_ref, rho_g=self.rho_g, wet=wet)
+        if self.film is not None:   # the film's flux and volume through h(x)
+            H = H + self.film.geometry_jacobian(np.asarray(x), self._t_geo, p, h)
+        return H
 
     # -- time stepping ------------------------------------------------------------------
     def advance(self, t, dt):
