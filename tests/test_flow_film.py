@@ -20,6 +20,7 @@ import pytest
 import scipy.sparse.linalg as sla
 
 import wcm_core
+from wcm_core.errors import SceneError
 from wcm_core.mesh import stack_mesh
 from wcm_flow.film import FilmOperator
 
@@ -206,3 +207,43 @@ def test_film_geometry_jacobian_against_central_differences():
     fd = (residual(x0 + dx) - residual(x0 - dx)) / 2.0
     reg.write("coordinates", x0)
     assert np.abs(H @ dx.ravel() - fd).max() < 1e-6 * np.abs(fd).max()
+
+
+def test_a_scene_without_film_has_no_film_fields_or_columns():
+    sc = pool_scene()
+    sc["flow"].pop("film")
+    sim = wcm_core.Simulation(sc)
+    sim.step()
+    flow = next(s for s in sim.submodels if s.section == "flow")
+    assert flow.film is None
+    assert not sim.registry.has("film_thickness")
+    assert not any(k.startswith("film.") for k in flow.diagnostics())
+
+
+@pytest.mark.parametrize("film, key, words", [
+    ({"tool": "punch"}, "flow.film", "exactly one of 'tool'"),
+    ({"gap": None}, "flow.film", "exactly one of 'tool'"),
+    ({"gap": None, "tool": "lid"}, "flow.film.tool", "no tool named 'lid'"),
+    ({"pools": [{"centre": [20.0, 20.0, 0.0], "radius": 6.0, "volume": 1e4}]},
+     "flow.film.pools[0].volume", "do not fit under the tool"),
+    ({"pools": [{"centre": [80.0, 80.0, 0.0], "radius": 6.0, "volume": 1.0}]},
+     "flow.film.pools[0]", "holds no film node"),
+    ({"pools": [{"centre": [20.0, 20.0, 0.0], "volume": 1.0}]},
+     "flow.film.pools[0]", "exactly one of 'radius'"),
+])
+def test_bad_film_input_names_the_key(film, key, words):
+    sc = pool_scene(film)
+    if film.get("tool") and "gap" not in film:
+        sc["flow"]["film"]["gap"] = [[0.0, 1.5], [2.0, 0.05]]
+    if film.get("gap", 0) is None:
+        sc["flow"]["film"].pop("gap")
+    with pytest.raises(SceneError) as err:
+        wcm_core.Simulation(sc)
+    assert any(p == key and words in m for p, m in err.value.problems), err.value.problems
+
+
+def test_volume_rate_source_is_refused_with_a_film():
+    sc = pool_scene()
+    sc["flow"]["source"] = "volume_rate"
+    with pytest.raises(SceneError, match="flow.film needs source"):
+        wcm_core.Simulation(sc)

@@ -95,7 +95,8 @@ def monolithic_scene(n_tools=2):
 
 
 def motion_scene(n_tools=2):
-    """Prescribed closing ([motion]) + flow: the flow on a moving mesh without forming.
+    """Prescribed closing ([motion]) + flow with a superficial film ([flow.film]): the
+    flow on a moving mesh without forming.
 
     Parameters
     ----------
@@ -114,6 +115,7 @@ def motion_scene(n_tools=2):
                   "preform": {"fiber_volume_content": 0.42}, "output": _NO_OUTPUT})
     scene["scene"] = {"name": "fields_motion"}
     scene["motion"] = {"closing_velocity": 0.05}
+    scene["flow"]["film"] = {"gap": 0.5}     # a resin film on the top face
     return scene
 
 
