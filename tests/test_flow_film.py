@@ -247,3 +247,15 @@ def test_volume_rate_source_is_refused_with_a_film():
     sc["flow"]["source"] = "volume_rate"
     with pytest.raises(SceneError, match="flow.film needs source"):
         wcm_core.Simulation(sc)
+
+
+def test_film_thickness_is_a_c1_maximum_with_the_roughness():
+    from wcm_flow.film_gap import film_thickness, film_thickness_slope
+    hm = 0.005
+    g = np.linspace(-0.01, 0.02, 3001)
+    h = film_thickness(g, hm)
+    assert np.all(h >= hm) and np.array_equal(h[g >= 1.5 * hm], g[g >= 1.5 * hm])
+    assert np.all(h[g <= 0.5 * hm] == hm) and np.all(h - np.maximum(g, hm) < 0.13 * hm)
+    e = 1e-9
+    fd = (film_thickness(g + e, hm) - film_thickness(g - e, hm)) / (2 * e)
+    assert np.abs(fd - film_thickness_slope(g, hm)).max() < 1e-5

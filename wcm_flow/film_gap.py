@@ -14,9 +14,9 @@ the monolithic Newton), so a shaped tool only adds a class:
   ``flow.film.gap`` (constant or a history) above its highest node, for rigid stacks
   and verification.
 
-The film thickness is h = max(g, h_min) (:func:`film_thickness`): where the stack
-touches the tool the resin still passes through the surface roughness of thickness
-``min_thickness``.
+The film thickness is h ≈ max(g, h_min) (:func:`film_thickness`, a smooth maximum):
+where the stack touches the tool the resin still passes through the surface roughness
+of thickness ``min_thickness``.
 """
 
 from __future__ import annotations
@@ -133,8 +133,24 @@ def make_gap(params, scene, mesh, nodes):
 
 
 def film_thickness(gap, h_min):
-    """h = max(gap, h_min) (mm): the tool touching the stack leaves the roughness h_min."""
-    return np.maximum(gap, h_min)
+    """h ≈ max(gap, h_min) (mm): the tool touching the stack leaves the roughness h_min.
+
+    h = h_min + s(gap − h_min) with the C¹ blend s(u) = 0 (u ≤ −δ), (u + δ)²/(4δ)
+    (|u| < δ), u (u ≥ δ), δ = h_min/2: exactly the gap above 1.5 h_min and h_min below
+    0.5 h_min. A kink at gap = h_min, where the film volume's slope jumps from 1 to 0,
+    made the monolithic Newton of the pool scene stall where the punch met the stack.
+    """
+    g = np.asarray(gap, dtype=float)
+    u, d = g - h_min, 0.5 * h_min
+    return np.where(u >= d, g, h_min + np.where(u <= -d, 0.0, (u + d) ** 2 / (4 * d)))
 
 
-__all__ = ["PlaneToolGap", "PrescribedGap", "film_thickness", "make_gap"]
+def film_thickness_slope(gap, h_min):
+    """dh/dgap of :func:`film_thickness`."""
+    u = np.asarray(gap, dtype=float) - h_min
+    d = 0.5 * h_min
+    return np.where(u >= d, 1.0, np.where(u <= -d, 0.0, (u + d) / (2 * d)))
+
+
+__all__ = ["PlaneToolGap", "PrescribedGap", "film_thickness", "film_thickness_slope",
+           "make_gap"]

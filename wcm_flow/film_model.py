@@ -26,7 +26,7 @@ from wcm_core.schema import Float, History, Region, Section, SectionList, Str, V
 
 from .assembly import Assembled
 from .film import FilmOperator
-from .film_gap import film_thickness, make_gap
+from .film_gap import film_thickness, film_thickness_slope, make_gap
 
 
 def _pool_check(v, path):
@@ -148,15 +148,15 @@ class FilmModel:
         return out
 
     def geometry_jacobian(self, x, t, p, step):
-        """∂(C p + V/Δt)/∂x (n × 3n CSR) through the thickness h(x) = max(gap(x), h_min):
+        """∂(C p + V/Δt)/∂x (n × 3n CSR) through the thickness h(gap(x)):
         the film's part of the flow's :meth:`~wcm_flow.submodel.FlowSubmodel.geometry_jacobian`
         (the source's film volume included, since the skeleton's pore-volume block does
-        not know it). Zero where the film is at its minimum thickness."""
+        not know it)."""
         h = self.thickness(x, t)
         dh = np.zeros((self.mesh.n_nodes, 3))
         g = self.gap.gap(x, t)
-        dh[self.nodes] = np.where((g > self.params["min_thickness"])[:, None],
-                                  self.gap.gradient(x, t), 0.0)
+        slope = film_thickness_slope(g, self.params["min_thickness"])
+        dh[self.nodes] = slope[:, None] * self.gap.gradient(x, t)
         J = self.op.thickness_jacobian(x, h, self.mu, p, step).tocoo()
         n = self.mesh.n_nodes
         rows = np.repeat(J.row, 3)
