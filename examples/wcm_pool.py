@@ -4,7 +4,7 @@ film pressure on the punch.
 Runs the scene and plots, from its history,
 
 - wcm_pool_fronts.png: the film front on the top surface (the farthest wetted film node
-  from the pool's centre) and the porous fronts in plane at the bottom face, against
+  from the pool's centre) and the porous front in plane at the bottom face, against
   time; the filled fraction of the stack's pores (film excluded);
 - wcm_pool_pressure.png: the peak film pressure and where it sits, and the resin force
   on the punch (the film's ∫ p da).
@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 import wcm_core
+from wcm_core.errors import RunError
 from wcm_core.scene import tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -60,22 +61,36 @@ def stack_fill(sim):
     return float(resin.sum() / pore.sum())
 
 
+def bottom_front(sim):
+    """Porous front on the bottom face: the farthest bottom node (in x) with f ≥ 1/2."""
+    x = sim.mesh.points
+    f = np.asarray(sim.registry.read("fill_factor"))
+    wet = np.isclose(x[:, 2], x[:, 2].min()) & (f >= 0.5)
+    return float(x[wet, 0].max()) if wet.any() else 0.0
+
+
 def run(sc, out):
     """Run step by step; return the history columns the plots need (dict of arrays)."""
     sim = wcm_core.Simulation(sc, out_dir=out, progress=True)
     flow = next(s for s in sim.submodels if s.section == "flow")
-    rows, t0 = [], time.perf_counter()
+    rows, t0, failed = [], time.perf_counter(), None
     while not sim.done:
-        sim.step()
+        try:
+            sim.step()
+        except RunError as exc:   # the outputs up to here stay; summary.json says why
+            failed = str(exc)
+            break
         d = flow.diagnostics()
-        rows.append((sim.t, d["film.front0"], d["front.bottom"], d["front.top"],
+        rows.append((sim.t, d["film.front0"], bottom_front(sim), d["front.top"],
                      stack_fill(sim), d["film.pressure_max"], d["film.peak_x"],
                      d["film.force"], d["film.thickness_min"], d["balance_error"]))
     wall = time.perf_counter() - t0
-    sim.finish()
+    if failed is None:       # a failed step has written its summary and closed the run
+        sim.finish()
     names = ("t", "film_front", "bottom_front", "top_front", "stack_fill", "p_max",
              "p_max_x", "force", "h_min", "balance")
-    return {k: np.array(v) for k, v in zip(names, zip(*rows))} | {"wall": wall}
+    return {k: np.array(v) for k, v in zip(names, zip(*rows))} | {"wall": wall,
+                                                                 "failed": failed}
 
 
 def report(name, h):
@@ -88,7 +103,9 @@ def report(name, h):
           f"bottom front at t = {first(h, 'bottom_front', 24.9):.2f} s; peak film "
           f"pressure {h['p_max'][k]:.4g} MPa at x = {h['p_max_x'][k]:.2f} mm, "
           f"t = {h['t'][k]:.2f} s; punch resin force max {h['force'].max():.4g} N; "
-          f"worst |balance| {np.abs(h['balance']).max():.2e}")
+          f"worst |balance| {np.abs(h['balance']).max():.2e}"
+          + ("" if h["failed"] is None else f"; STOPPED at t = {h['t'][-1]:.2f} s: "
+             f"{h['failed'][:300]}"))
 
 
 def first(h, key, level):
@@ -148,7 +165,7 @@ def main(argv=None):
         if args.quick:
             sc["output"] = {"vtu": False, "plots": False}
         cases[name] = run(copy.deepcopy(sc), os.path.join(args.out, name))
-        t_close[name] = 24.5 / k
+        t_close[name] = 23.0 / k
         report(name, cases[name])
     plot(cases, args.out, t_close)
     return cases

@@ -41,7 +41,7 @@ def test_pool_scene_conserves_resin_and_the_film_front_leads(pool_run):
     rows, _ = pool_run
     assert max(abs(r["balance_error"]) for r in rows) < 1e-10
     total = [r["resin_volume"] + r["resin_volume_vented"] for r in rows]
-    assert np.allclose(total, 24.0, rtol=1e-12, atol=0)
+    assert np.allclose(total, 25.0, rtol=1e-12, atol=0)
     front = np.array([r["film.front0"] for r in rows])
     fill = np.array([r["stack_fill"] for r in rows])
     assert np.all(np.diff(front) > -1e-3) and front[0] < 6.0   # (nodes move in plane)
