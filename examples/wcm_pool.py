@@ -4,8 +4,9 @@ film pressure on the punch.
 Runs the scene and plots, from its history,
 
 - wcm_pool_fronts.png: the film front on the top surface (the farthest wetted film node
-  from the pool's centre) and the porous front in plane at the bottom face, against
-  time; the filled fraction of the stack's pores (film excluded);
+  from the pool's centre), the porous front's depth below the top at the pool centre and
+  at x = 20 mm, and the filled fraction of the stack's pores (film excluded), against
+  time;
 - wcm_pool_pressure.png: the peak film pressure and where it sits, and the resin force
   on the punch (the film's ∫ p da).
 
@@ -62,11 +63,23 @@ def stack_fill(sim):
 
 
 def bottom_front(sim):
-    """Porous front on the bottom face: the farthest bottom node (in x) with f ≥ 1/2."""
+    """Porous front on the bottom face: the farthest bottom node (in x) with f ≥ 1/2
+    (−1: none yet)."""
     x = sim.mesh.points
     f = np.asarray(sim.registry.read("fill_factor"))
     wet = np.isclose(x[:, 2], x[:, 2].min()) & (f >= 0.5)
-    return float(x[wet, 0].max()) if wet.any() else 0.0
+    return float(x[wet, 0].max()) if wet.any() else -1.0
+
+
+def depth_front(sim, x0):
+    """Depth (mm, current geometry) of the porous front below the top at x = x0: the
+    lowest node of that column with f ≥ 1/2."""
+    X = sim.mesh.points
+    col = np.isclose(X[:, 0], x0) & np.isclose(X[:, 1], 0.0)
+    x = np.asarray(sim.registry.read("coordinates"))[col]
+    f = np.asarray(sim.registry.read("fill_factor"))[col]
+    wet = f >= 0.5
+    return float(x[:, 2].max() - x[wet, 2].min()) if wet.any() else 0.0
 
 
 def run(sc, out):
@@ -81,13 +94,14 @@ def run(sc, out):
             failed = str(exc)
             break
         d = flow.diagnostics()
-        rows.append((sim.t, d["film.front0"], bottom_front(sim), d["front.top"],
+        rows.append((sim.t, d["film.front0"], bottom_front(sim), depth_front(sim, 0.0),
+                     depth_front(sim, 20.0),
                      stack_fill(sim), d["film.pressure_max"], d["film.peak_x"],
                      d["film.force"], d["film.thickness_min"], d["balance_error"]))
     wall = time.perf_counter() - t0
     if failed is None:       # a failed step has written its summary and closed the run
         sim.finish()
-    names = ("t", "film_front", "bottom_front", "top_front", "stack_fill", "p_max",
+    names = ("t", "film_front", "bottom_front", "depth0", "depth20", "stack_fill", "p_max",
              "p_max_x", "force", "h_min", "balance")
     return {k: np.array(v) for k, v in zip(names, zip(*rows))} | {"wall": wall,
                                                                  "failed": failed}
@@ -99,8 +113,12 @@ def report(name, h):
     print(f"{name}: run time {h['wall']:.1f} s; stack filled fraction at the end "
           f"{h['stack_fill'][-1]:.4f}"
           + (f", >= 0.999 at t = {h['t'][full[0]]:.2f} s" if full.size else "")
-          + f"; film reaches the wall at t = {first(h, 'film_front', 24.9):.2f} s, the "
-          f"bottom front at t = {first(h, 'bottom_front', 24.9):.2f} s; peak film "
+          + f"; film reaches the wall at t = {first(h, 'film_front', 24.9):.2f} s; the "
+          f"porous front first reaches the bottom at t = {first(h, 'bottom_front', 0.0):.2f} s "
+          f"and the bottom at the wall at t = {first(h, 'bottom_front', 24.9):.2f} s; "
+          f"front depth at x = 0 / 20 mm at half the closing "
+          f"{np.interp(0.5 * h['t'][-1], h['t'], h['depth0']):.2f} / "
+          f"{np.interp(0.5 * h['t'][-1], h['t'], h['depth20']):.2f} mm; peak film "
           f"pressure {h['p_max'][k]:.4g} MPa at x = {h['p_max_x'][k]:.2f} mm, "
           f"t = {h['t'][k]:.2f} s; punch resin force max {h['force'].max():.4g} N; "
           f"worst |balance| {np.abs(h['balance']).max():.2e}"
@@ -118,20 +136,24 @@ def plot(cases, out, t_close):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    fig, (a, b, c3) = plt.subplots(1, 3, figsize=(13, 4), constrained_layout=True)
     for name, h in cases.items():
         c, s = COLORS[name], t_close[name]
-        a.plot(h["t"] / s, h["film_front"], color=c, label=f"{name}: film front (top)")
-        a.plot(h["t"] / s, h["bottom_front"], color=c, ls="--",
-               label=f"{name}: porous front (bottom)")
-        b.plot(h["t"] / s, h["stack_fill"], color=c, label=name)
+        lw = 3.0 if name == "base" else 1.5      # the cases overlap in scaled time
+        a.plot(h["t"] / s, h["film_front"], color=c, lw=lw, label=name)
+        b.plot(h["t"] / s, h["depth0"], color=c, lw=lw, label=f"{name}: x = 0 (pool centre)")
+        b.plot(h["t"] / s, h["depth20"], color=c, lw=lw, ls="--", label=f"{name}: x = 20 mm")
+        c3.plot(h["t"] / s, h["stack_fill"], color=c, lw=lw, label=name)
     a.set_xlabel("t / closing time (1)")
-    a.set_ylabel("front position x (mm)")
+    a.set_ylabel("film front x on the top surface (mm)")
     a.legend(fontsize=8)
     b.set_xlabel("t / closing time (1)")
-    b.set_ylabel("filled fraction of the stack's pores (1)")
+    b.set_ylabel("porous front depth below the top (mm)")
     b.legend(fontsize=8)
-    fig.suptitle("Resin pool under a closing punch: film and porous fronts")
+    c3.set_xlabel("t / closing time (1)")
+    c3.set_ylabel("filled fraction of the stack's pores (1)")
+    c3.legend(fontsize=8)
+    fig.suptitle("Resin pool under a closing punch: the film front and the porous front")
     fig.savefig(os.path.join(out, "wcm_pool_fronts.png"), dpi=120)
     plt.close(fig)
 
@@ -144,7 +166,7 @@ def plot(cases, out, t_close):
     a.set_ylabel("peak film pressure (MPa)")
     a.legend(fontsize=8)
     b.set_xlabel("t / closing time (1)")
-    b.set_ylabel("resin force on the punch, ∫ p da (N per mm width)")
+    b.set_ylabel("resin force on the punch (N per mm width)")
     b.legend(fontsize=8)
     fig.suptitle("Film pressure on the punch")
     fig.savefig(os.path.join(out, "wcm_pool_pressure.png"), dpi=120)
@@ -165,7 +187,7 @@ def main(argv=None):
         if args.quick:
             sc["output"] = {"vtu": False, "plots": False}
         cases[name] = run(copy.deepcopy(sc), os.path.join(args.out, name))
-        t_close[name] = 23.0 / k
+        t_close[name] = 22.7 / k
         report(name, cases[name])
     plot(cases, args.out, t_close)
     return cases
