@@ -259,3 +259,40 @@ def test_film_thickness_is_a_c1_maximum_with_the_roughness():
     e = 1e-9
     fd = (film_thickness(g + e, hm) - film_thickness(g - e, hm)) / (2 * e)
     assert np.abs(fd - film_thickness_slope(g, hm)).max() < 1e-5
+
+
+def test_film_shear_poiseuille_and_couette_parts():
+    """τ on the stack = −(h/2)∇p (leak-off solution) + μ U_t/h (a sliding plane tool)."""
+    L, h, lam, p0, nx = 20.0, 0.05, 0.125, 0.1, 40
+    mesh = stack_mesh((L, 1.0), (nx, 1), [1.0], elements_through=2)
+    x = mesh.points
+    top = np.isclose(x[:, 2], 1.0)
+    mesh.add_node_set("edge", np.flatnonzero(top & np.isclose(x[:, 0], 0.0)))
+    sc = rigid_stack_scene({"gap": h}, {"permeability": {"law": "constant", "K1": 1e-14,
+                                                         "K3": lam**2 * h**3 / 12.0},
+                                        "initial_fill": ["all"], "vents": ["bottom"],
+                                        "inlets": [{"region": "edge", "pressure": p0}]},
+                           step=1.0)
+    sim = wcm_core.Simulation(sc, mesh=mesh)
+    sim.run()
+    tau = np.asarray(sim.registry.read("film_shear"))
+    inner = top & (x[:, 0] > 1.0) & (x[:, 0] < L - 1.0)
+    dp = -p0 * lam * np.sinh(lam * (L - x[inner, 0])) / np.cosh(lam * L)
+    exact = -0.5 * h * dp
+    err = np.abs(tau[inner, 0] - exact).max() / np.abs(exact).max()
+    assert err < 2e-3, err     # measured 8.0e-4 (nodal average of the quads' gradients)
+    assert np.abs(tau[inner, 1:]).max() < 1e-12 * np.abs(exact).max()
+    assert np.all(tau[~top] == 0.0)
+    # Couette: a plane 0.1 mm above the top sliding at 2 mm/s along x, no pressure
+    from wcm_flow.assembly import Assembled, DarcyPattern
+    from wcm_flow.film_model import FilmModel
+    tool = {"name": "lid", "side": "top", "region": None, "point": [0.0, 0.0, 1.1],
+            "normal": [0.0, 0.0, -1.0], "velocity": [2.0, 0.0, -0.05],
+            "displacement": None, "force": None}
+    pattern = DarcyPattern(mesh.cells, mesh.n_nodes)
+    film = FilmModel({"region": "top", "tool": "lid", "gap": None, "min_thickness": 5e-3,
+                      "pools": []}, {"tools": [tool]}, mesh, pattern, MU)
+    film.augment(Assembled(np.zeros(len(pattern.indices)), None, None,
+                           np.zeros(mesh.n_nodes)), x, 0.0)
+    tau = film.shear(x, np.zeros(mesh.n_nodes), 0.0, np.ones(mesh.n_nodes))
+    assert np.allclose(tau[top], [MU * 2.0 / 0.1, 0.0, 0.0], rtol=1e-12, atol=1e-20)

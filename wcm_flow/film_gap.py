@@ -76,6 +76,17 @@ class PlaneToolGap:
             return self.point0 + _integral(tool["velocity"], t)
         return self.point0
 
+    def velocity(self, t):
+        """Velocity (3,) of the tool at time t (mm/s)."""
+        tool = self.tool
+        if tool["velocity"] is not None:
+            return np.broadcast_to(np.asarray(evaluate_history(tool["velocity"], t), float),
+                                   (3,))
+        if tool["displacement"] is not None:   # central difference of the history
+            e = 1e-6 * max(abs(t), 1.0)
+            return (self.point(t + e) - self.point(max(t - e, 0.0))) / (t + e - max(t - e, 0))
+        return np.zeros(3)
+
     def gap(self, x, t):
         """Gap (k,) between the film nodes at positions x (n, 3) and the plane (mm)."""
         return (np.asarray(x)[self.nodes] - self.point(t)) @ self.normal
@@ -95,6 +106,10 @@ class PrescribedGap:
     def __init__(self, history, mesh, nodes):
         self.history, self.nodes = history, np.asarray(nodes)
         self.z_top = float(mesh.points[self.nodes, 2].max())
+
+    def velocity(self, t):
+        """The flat tool moves along its normal only: no sliding (mm/s)."""
+        return np.zeros(3)
 
     def gap(self, x, t):
         """Gap (k,) of the film nodes at positions x (n, 3) at time t (mm)."""

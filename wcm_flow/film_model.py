@@ -192,6 +192,36 @@ class FilmModel:
         return resin
 
     # -- outputs -----------------------------------------------------------------------
+    def shear(self, x, p, t, fill, v_stack=None):
+        """Wall shear stress (n, 3) of the film on the stack surface (MPa), output only.
+
+        Lubrication flow between the stack (at rest in its own frame) and the tool sliding
+        at U relative to it: u(ζ) = ∇p (ζ² − ζh)/(2μ) + U ζ/h, so on the stack
+        τ = μ ∂u/∂ζ(0) = −(h/2) ∇_s p + μ U_t/h, U_t the tangential part of
+        (tool − stack) velocity. Per quad at its centre, averaged to the nodes by area,
+        weighted by the nodes' fill factor (a dry film carries no shear).
+        """
+        op = self.op
+        x = np.asarray(x)
+        grad = op.surface_gradient(x, p)                                   # (k, 3)
+        h = self.h[op.quads].mean(axis=1)
+        q = x[op.quads]
+        nrm = np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1])
+        area = 0.5 * np.linalg.norm(nrm, axis=1)
+        nrm /= (2.0 * area)[:, None]
+        u = np.broadcast_to(self.gap.velocity(t), (len(h), 3)).copy()
+        if v_stack is not None:
+            u = u - np.asarray(v_stack)[op.quads].mean(axis=1)
+        u -= np.einsum("ki,ki->k", u, nrm)[:, None] * nrm                 # tangential part
+        tau = -0.5 * h[:, None] * grad + self.mu * u / h[:, None]
+        out = np.zeros((self.mesh.n_nodes, 3))
+        w = np.zeros(self.mesh.n_nodes)
+        np.add.at(out, op.quads.ravel(), np.repeat(tau * area[:, None] / 4, 4, axis=0))
+        np.add.at(w, op.quads.ravel(), np.repeat(area / 4, 4))
+        on = w > 0
+        out[on] /= w[on, None]
+        return out * np.asarray(fill)[:, None]
+
     def diagnostics(self, x, p, fill):
         """History columns ``film.*``: resin in the film, wetted area, force, peak."""
         wet = fill[self.nodes] >= 0.5

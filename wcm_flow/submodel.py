@@ -105,6 +105,9 @@ class FlowSubmodel(Submodel):
         if self.params.get("film") is not None:
             registry.declare("film_thickness", "node", (), "mm", self.section,
                              "Thickness of the superficial resin film (0 off the film)")
+            registry.declare("film_shear", "node", (3,), "MPa", self.section,
+                             "Wall shear of the film on the stack, −(h/2)∇p + μU/h "
+                             "(output only, not a forming load)")
 
     def setup(self, registry, mesh):
         super().setup(registry, mesh)
@@ -458,6 +461,9 @@ class FlowSubmodel(Submodel):
         r.publish("resin_volume_initial", np.asarray(self.resin.initial), sec)
         if self.film is not None:
             r.publish("film_thickness", self.film.h.copy(), sec)
+            v = r.get("velocity") if r.has("velocity") else None
+            r.publish("film_shear", self.film.shear(geo["x"], self.p, self.t,
+                                                    self.resin.fill_factor(), v), sec)
 
     def diagnostics(self):
         resin = self.resin
