@@ -53,7 +53,10 @@ def tool_plane(mesh, tool):
     """Point and unit normal of a tool's plane at t = 0 (before any pre-load offset).
 
     The normal defaults to the opposite of the surface's mean outward normal, the point
-    to the surface node farthest into the tool; a displacement history adds d(0).
+    to the surface node farthest into the tool; a displacement history adds d(0). A
+    shaped tool (:mod:`wcm_forming.tool_shapes`) has the point 0 (+ d(0)): its surface
+    is placed by its own keys, the point only carries the motion, and n is its press
+    direction.
     """
     region = tool_region(tool)
     quads = mesh.region_faces(region)
@@ -63,7 +66,9 @@ def tool_plane(mesh, tool):
         n = n / np.linalg.norm(n)
     else:
         n = -face_normal(mesh.points, quads)
-    if tool["point"] is not None:
+    if tool.get("kind", "plane") != "plane":
+        p = np.zeros(3)
+    elif tool["point"] is not None:
         p = np.asarray(tool["point"], float)
     else:
         g = mesh.points[nodes] @ n
@@ -84,7 +89,7 @@ def quad_owners(mesh, quads):
     return owner_of[inv[:len(quads)]]
 
 
-def preload_tools(ct, tools, X, fint):
+def preload_tools(ct, tools, X, fint, kinds=None):
     """Move each tool whose plane touches the stack into it by the penetration at which
     its penalty force balances the internal force ``fint`` of its nodes (the median over
     the nodes); a pre-strained stack then starts in equilibrium.
@@ -96,6 +101,8 @@ def preload_tools(ct, tools, X, fint):
         tools' ``tool_origin`` is moved in place.
     X, fint : ndarray (n, 3)
         Reference positions and the internal force there.
+    kinds : ndarray (n_tools,), optional
+        Shape kind of each tool; only planes (0) are pre-loaded.
 
     Returns
     -------
@@ -106,7 +113,7 @@ def preload_tools(ct, tools, X, fint):
     preload = np.zeros(len(tools.tool_origin))
     for T in range(len(preload)):
         sel = ct.pair_tool == T
-        if not np.any(sel):
+        if not np.any(sel) or (kinds is not None and kinds[T] != 0):
             continue
         nodes = ct.pair_node[sel]
         gap = (X[nodes] - tools.tool_origin[T]) @ tools.tool_normal[T]

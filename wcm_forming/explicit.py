@@ -116,7 +116,7 @@ def element_forces(x, el, omega2, fint):
 
 @njit(cache=True)
 def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools, hist,
-                   fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel):
+                   fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel, surf):
     """Element and contact forces at positions x and time t (tools moved to t)."""
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
      pr_k1, ct_t, pr_held) = ct
@@ -129,7 +129,7 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
                    h_ptr, h_t, h_v, tool_pos, tool_vel)
     contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
                    ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
-                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held)
+                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held, surf)
     for T in range(tool_p0.shape[0]):
         tool_force[T, 0] = tool_force[T, 1] = tool_force[T, 2] = 0.0
     for j in range(pr_node.shape[0]):
@@ -216,7 +216,7 @@ def energy_balance(st):
 
 @njit(cache=True)
 def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, tools, hist, bc,
-                 fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel, st, out_int):
+                 fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel, st, out_int, surf):
     """Advance from t to t_end; returns (status, t). See the module docstring.
 
     ``ctrl`` = (safety factor, fixed step or 0, mass damping α, energy tolerance, time
@@ -343,7 +343,8 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
         st[S_DT_MAX] = max(st[S_DT_MAX], dt)
         st[S_STEPS] += 1
         nbad, ehg_sum = compute_forces(t, dt, True, x, vhalf, m_node, el, ct, tools, hist,
-                                       fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel)
+                                       fint, fcon, omega2, omega2_pairs, tool_pos, tool_vel,
+                                       surf)
         # failure checks: inverted elements, non-finite values, energy blow-up
         if nbad > 0:
             for e in range(jac.shape[0]):

@@ -14,6 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
+from .contact_search import PLANE, shape_gap
 from .histories import motion
 
 
@@ -51,8 +52,11 @@ def tool_positions(tools, hist, t):
 @njit(cache=True)
 def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
                    ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
-                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held):
-    """Penalty normal contact with Coulomb friction (elastic slip) on analytic planes.
+                   tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held, surf):
+    """Penalty normal contact with Coulomb friction (elastic slip) on rigid tools: planes
+    with their normal, shaped tools (``surf``, :mod:`wcm_forming.contact_search`) with
+    the gap and local normal of each node; the normal, gap and accumulated tangential
+    slip of each pair go to ``surf``.
 
     The penalty per unit area of each node goes linearly in time from ``pr_k0`` at the
     start of the coupling step ``ct_t[0]`` to ``pr_k1`` at its end ``ct_t[1]``; the
@@ -80,11 +84,18 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
         T = pr_tool[j]
         k = pr_k0[j] + (pr_k1[j] - pr_k0[j]) * s_time
         pr_k[j] = k
-        n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
-        g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
-             + (x[i, 2] - tool_pos[T, 2]) * n2)
+        if surf.kind[T] == PLANE:
+            n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
+            g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
+                 + (x[i, 2] - tool_pos[T, 2]) * n2)
+        else:
+            g, n0, n1, n2, _, face = shape_gap(T, x[i, 0], x[i, 1], x[i, 2],
+                                                            tool_pos[T], surf)
+            surf.pair_face[j] = face
+        surf.pair_gap[j] = g
+        surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
         omega2_pairs[j] = max(pr_k0[j], pr_k1[j]) * pr_area[j] / m_node[i]
-        if g >= 0.0 and pr_held[j] == 0.0:
+        if (g >= 0.0 and pr_held[j] == 0.0) or g == np.inf:
             pr_p[j] = 0.0
             pr_tt[j, 0] = pr_tt[j, 1] = pr_tt[j, 2] = 0.0
             pr_fc[j, 0] = pr_fc[j, 1] = pr_fc[j, 2] = 0.0
@@ -100,6 +111,9 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
             t0 -= kt * s0
             t1 -= kt * s1
             t2 -= kt * s2
+            sn = s0 * n0 + s1 * n1 + s2 * n2
+            surf.pair_slip[j] += math.sqrt((s0 - sn * n0) ** 2 + (s1 - sn * n1) ** 2
+                                           + (s2 - sn * n2) ** 2)
         # keep it tangential, then the Coulomb / τ_max limit
         tn = t0 * n0 + t1 * n1 + t2 * n2
         t0, t1, t2 = t0 - tn * n0, t1 - tn * n1, t2 - tn * n2

@@ -37,6 +37,8 @@ FIELDS = (
      "fixed-stress coupling needs)"),
     ("contact_pressure", "node", (), "MPa", "Tool contact pressure"),
     ("contact_shear", "node", (3,), "MPa", "Tool tangential traction"),
+    ("contact_slip", "node", (), "mm",
+     "Tangential slip of the node along the tools it touched, accumulated over the run"),
 )
 
 
@@ -80,12 +82,15 @@ def publish_fields(model):
     pres = np.zeros(mesh.n_nodes)
     shear = np.zeros((mesh.n_nodes, 3))
     np.add.at(pres, ct.pair_node, ct.pair_pressure)
-    nrm = model.tools_arr.tool_normal[ct.pair_tool]
+    nrm = model.surf.pair_normal       # each pair's normal (a plane's, or a shape's local)
     # the pair force over its area, less the normal pressure: the tangential traction
     tt = ct.pair_force / ct.pair_area[:, None] - ct.pair_pressure[:, None] * nrm
     np.add.at(shear, ct.pair_node, tt)
     reg.publish("contact_pressure", pres, s)
     reg.publish("contact_shear", shear, s)
+    slip = np.zeros(mesh.n_nodes)
+    np.add.at(slip, ct.pair_node, model.surf.pair_slip)
+    reg.publish("contact_slip", slip, s)
 
 
 #: shape functions and their ξ-derivatives at the 2×2×2 Gauss points (weights 1)

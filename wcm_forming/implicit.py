@@ -120,6 +120,7 @@ class QuasiStatic:
         self.t0, self.h = t, h
         self.x0 = m.x.copy()
         self.tt0 = m.ct.pair_traction.copy()
+        m.surf.pair_slip_start[:] = m.surf.pair_slip
         self.hg0 = (m.el.hg_amplitude.copy(), m.el.hg_force.copy())
         self.ehg0 = m.ehg.copy()
         self.fint0, self.fcon0 = m.fint.copy(), m.fcon.copy()
@@ -175,7 +176,7 @@ class QuasiStatic:
         """Put force-controlled tools that touch no node at x back onto the stack
         (:func:`wcm_forming.implicit_contact.touch`); True if one moved."""
         return touch(x, self.m.ct, self.m.tools_arr, self.m.hist, self.ftools, self.s,
-                     self.fpress, self.t0 + self.h)
+                     self.fpress, self.t0 + self.h, self.m.surf)
 
     def tool_residual(self):
         """(force of each force-controlled tool on the stack: contact + resin)·n − F(t + h),
@@ -206,7 +207,7 @@ class QuasiStatic:
                        ct.pair_penalty_end, self.tt0, tl.tool_normal, tl.tool_friction,
                        tl.tool_tau_max, tl.tool_stiffness_ratio, self.pos1,
                        self.pos1 - self.pos0, ct.pair_traction, ct.pair_pressure,
-                       ct.pair_force, m.fcon, self.kc, ct.pair_held)
+                       ct.pair_force, m.fcon, self.kc, ct.pair_held, m.surf)
         return m.fint - m.fcon - self.fload, nbad == 0
 
     def tangent(self, x):

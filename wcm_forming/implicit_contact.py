@@ -19,27 +19,42 @@ from numba import njit
 
 from wcm_core.errors import RunError
 
+from .contact_search import CYLINDER, PLANE, pair_gaps, shape_gap
 from .explicit_contact import tool_positions
 
 
 @njit(cache=True)
 def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu, tool_tau,
-                   tool_ktr, pos1, dpos, pr_tt, pr_p, pr_fc, fcon, kc, pr_held):
+                   tool_ktr, pos1, dpos, pr_tt, pr_p, pr_fc, fcon, kc, pr_held, surf):
     """Penalty contact and friction by return mapping from the step start (module doc).
 
     Writes the tractions (pr_p, pr_tt), pair forces pr_fc, nodal forces fcon and the
     3 × 3 stiffness kc = −∂f/∂x of every pair. Pairs with ``pr_held`` 1 also pull
-    (without friction in tension), as in the explicit kernel.
+    (without friction in tension), as in the explicit kernel. Shaped tools (``surf``)
+    use each node's gap and normal; the normal force A p n(x) of a curved analytic
+    surface adds −A p ∂n/∂x to kc (∂n/∂x = κ (P − n⊗n), see
+    :func:`wcm_forming.contact_search.shape_gap`), a mesh's facets none. The friction
+    tangent keeps n fixed (its change with x is second order in the small tangential
+    penetration). Writes the pair's normal, gap and slip (from the step start's) to
+    ``surf``.
     """
     fcon[:] = 0.0
     kc[:] = 0.0
     for j in range(pr_node.shape[0]):
         i, T = pr_node[j], pr_tool[j]
-        n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
+        curv = 0.0
+        if surf.kind[T] == PLANE:
+            n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
+            g = ((x[i, 0] - pos1[T, 0]) * n0 + (x[i, 1] - pos1[T, 1]) * n1
+                 + (x[i, 2] - pos1[T, 2]) * n2)
+        else:
+            g, n0, n1, n2, curv, face = shape_gap(T, x[i, 0], x[i, 1], x[i, 2],
+                                                               pos1[T], surf)
+            surf.pair_face[j] = face
         nv = (n0, n1, n2)
-        g = ((x[i, 0] - pos1[T, 0]) * n0 + (x[i, 1] - pos1[T, 1]) * n1
-             + (x[i, 2] - pos1[T, 2]) * n2)
-        if g >= 0.0 and pr_held[j] == 0.0:
+        surf.pair_gap[j] = g
+        surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
+        if (g >= 0.0 and pr_held[j] == 0.0) or g == np.inf:
             pr_p[j] = 0.0
             for c in range(3):
                 pr_tt[j, c] = 0.0
@@ -56,9 +71,23 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
             t[c] -= tn * nv[c]
         tm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
         lim = min(tool_mu[T] * max(p, 0.0), tool_tau[T])
+        ds0 = (x[i, 0] - x0[i, 0]) - dpos[T, 0]
+        ds1 = (x[i, 1] - x0[i, 1]) - dpos[T, 1]
+        ds2 = (x[i, 2] - x0[i, 2]) - dpos[T, 2]
+        dsn = ds0 * n0 + ds1 * n1 + ds2 * n2
+        surf.pair_slip[j] = surf.pair_slip_start[j] + math.sqrt(
+            (ds0 - dsn * n0) ** 2 + (ds1 - dsn * n1) ** 2 + (ds2 - dsn * n2) ** 2)
         for a in range(3):
             for b in range(3):
                 kc[j, a, b] = A * k * nv[a] * nv[b]
+        if curv != 0.0:        # −A p ∂n/∂x
+            cyl = surf.kind[T] == CYLINDER
+            for a in range(3):
+                for b in range(3):
+                    pab = (1.0 if a == b else 0.0) - nv[a] * nv[b]
+                    if cyl:
+                        pab -= surf.axis[T, a] * surf.axis[T, b]
+                    kc[j, a, b] -= A * p * curv * pab
         if tm <= lim:
             for a in range(3):
                 for b in range(3):
@@ -83,7 +112,7 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
             fcon[i, c] += pr_fc[j, c]
 
 
-def touch(x, ct, tools, hist, ftools, s, fpress, t):
+def touch(x, ct, tools, hist, ftools, s, fpress, t, surf):
     """Move every force-controlled tool that touches no node at x onto the stack: by its
     smallest gap plus the penetration F/Σ kA of all its nodes engaged (without inertia a
     tool out of contact has no equilibrium). Updates the travels ``s`` in place (and the
@@ -93,10 +122,14 @@ def touch(x, ct, tools, hist, ftools, s, fpress, t):
         sel = np.flatnonzero(ct.pair_tool == T)
         if not len(sel) or fpress[c] <= 0.0:
             continue
-        nrm = tools.tool_normal[T]
         tools.tool_travel[T] = s[c]
-        pos = tool_positions(tools, hist, t)[T]
-        gap = (x[ct.pair_node[sel]] - pos) @ nrm
+        pos = tool_positions(tools, hist, t)
+        gaps = np.empty(len(ct.pair_node))
+        pair_gaps(x, ct.pair_node, ct.pair_tool, tools.tool_normal, pos, surf, gaps)
+        gap = gaps[sel]
+        if not np.isfinite(gap).any():
+            continue
+        gap = gap[np.isfinite(gap)]
         if gap.min() < 0.0:
             continue
         ka = float(np.sum(ct.pair_penalty_end[sel] * ct.pair_area[sel]))

@@ -16,6 +16,7 @@ from wcm_core.schema import Bool, Choice, Float, History, Int, Named, Region, Se
 
 from .contact import tool_plane, tool_region
 from .law_kernels import make_laws, material_of_elements
+from .tool_shapes import shape_problems
 
 
 def _forming_check(p, path):
@@ -39,6 +40,27 @@ def _tool_check(t, path):
                                "the tool touches)"))
     if t["normal"] is not None and np.linalg.norm(t["normal"]) == 0:
         problems.append((f"{path}.normal", "the normal must not be zero"))
+    return problems + _shape_check(t, path)
+
+
+_SHAPE_KEYS = {"plane": ("point",), "sphere": ("origin", "radius"),
+               "cylinder": ("origin", "axis", "radius"), "mesh": ("mesh",)}
+
+
+def _shape_check(t, path):
+    """The keys each tool kind needs, and those it does not use."""
+    kind = t["kind"]
+    problems = [(f"{path}.{k}", f"required for a kind = \"{kind}\" tool")
+                for k in _SHAPE_KEYS[kind] if k != "point" and t[k] is None]
+    used = set(_SHAPE_KEYS[kind]) | ({"origin"} if kind == "mesh" else set())
+    for k in ("point", "origin", "axis", "radius", "mesh", "search_distance"):
+        if t[k] is not None and k not in used and not (k == "search_distance"
+                                                        and kind == "mesh"):
+            problems.append((f"{path}.{k}", f"not used by a kind = \"{kind}\" tool"))
+    if t["inside"] and kind not in ("sphere", "cylinder"):
+        problems.append((f"{path}.inside", "only for a sphere or cylinder"))
+    if t["axis"] is not None and np.linalg.norm(t["axis"]) == 0:
+        problems.append((f"{path}.axis", "the axis must not be zero"))
     return problems
 
 
@@ -72,13 +94,29 @@ MATERIAL = Section({
 
 TOOL = Section({
     "name": Str(doc="Name of the tool (history columns forming.NAME.*)."),
-    "kind": Choice(("plane",), "plane", "Tool shape: an analytic rigid plane."),
+    "kind": Choice(("plane", "sphere", "cylinder", "mesh"), "plane", "Tool shape: an "
+                   "analytic plane (point, normal), sphere (origin = centre, radius), "
+                   "cylinder (origin on the axis, axis, radius) or a triangle surface mesh "
+                   "(mesh = file, normals pointing from the tool to the stack)."),
+    "origin": Vector(3, None, "Sphere centre, a point of the cylinder's axis, or the "
+                     "translation of a tool mesh, at t = 0.", "mm"),
+    "axis": Vector(3, None, "Axis direction of a cylinder."),
+    "radius": Float(None, "Radius of a sphere or cylinder.", "mm", gt=0),
+    "inside": Bool(False, "The stack is inside the sphere or cylinder (a die cavity); "
+                   "false: outside (a punch)."),
+    "mesh": Str(None, "Surface mesh file of a kind = \"mesh\" tool (any format meshio "
+                "reads: .stl, .obj, .msh, .vtu, .inp; relative to the scene's folder)."),
+    "search_distance": Float(None, "Search band of a mesh tool: a node farther than this "
+                             "from the surface is out of contact; default twice the mean "
+                             "edge length.", "mm", gt=0),
     "side": Region(None, "Stack surface (face region) the tool touches."),
     "region": Region(None, "Same as side: the region whose nodes may touch the tool."),
     "point": Vector(3, None, "A point of the plane at t = 0; absent: touching the surface.",
                     "mm"),
     "normal": Vector(3, None, "Plane normal pointing from the tool into the stack; absent: "
-                     "opposite to the surface's outward normal."),
+                     "opposite to the surface's outward normal. Shaped tools: the press "
+                     "direction of a force-controlled tool and of the reported "
+                     "force_normal."),
     "velocity": History(3, None, "Prescribed tool velocity.", "mm/s"),
     "displacement": History(3, None, "Prescribed tool displacement from its t = 0 position.",
                             "mm"),
@@ -197,8 +235,9 @@ SCHEMA = Section({
    check=_forming_check)
 
 
-def scene_problems(materials, tools, boundary, mesh):
-    """Mesh-dependent checks of the forming input: ``[(key, message)]``."""
+def scene_problems(materials, tools, boundary, mesh, base_dir=None):
+    """Mesh-dependent checks of the forming input: ``[(key, message)]`` (``base_dir``:
+    the scene's folder, for tool mesh files)."""
     problems = []
     try:
         make_laws(materials)
@@ -214,6 +253,7 @@ def scene_problems(materials, tools, boundary, mesh):
                                           f"element {e[0]}); give a material with "
                                           f"region = \"all\" or cover every element"))
     size = np.ptp(mesh.points, axis=0).max()
+    problems += shape_problems(tools, mesh, base_dir, size)[0]
     for i, tool in enumerate(tools):
         path = f"tools[{i}]"
         region = tool_region(tool)
@@ -223,6 +263,8 @@ def scene_problems(materials, tools, boundary, mesh):
             problems.append((f"{path}.side", f"region '{region}' has no boundary faces "
                                              "for the tool to touch"))
             continue
+        if tool["kind"] != "plane":
+            continue        # shape_problems
         if tool["normal"] is None:
             q = mesh.points[mesh.region_faces(region)]
             mean = np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]).sum(axis=0)

@@ -54,6 +54,8 @@ def _planes(tools, mesh):
     out = []
     for i, tool in enumerate(tools):
         region = tool_region(tool)
+        if tool.get("kind", "plane") != "plane":
+            continue        # shaped tools: wcm_forming.tool_shapes.shape_problems
         if not mesh.has_region(region) or len(mesh.region_faces(region)) == 0:
             continue        # reported by the region checks
         with np.errstate(invalid="ignore", divide="ignore"):

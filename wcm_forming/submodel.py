@@ -22,6 +22,7 @@ from wcm_core.schema import SectionList, SectionMap, validate
 from . import explicit as ex
 from . import reactions, reports
 from .contact import preload_tools
+from .contact_search import SURFACE_STATE
 from .coupled_step import ImplicitSkeletonMethods
 from .element import element_geometry
 from .fields import GAUSS_DN, GAUSS_N, declare_fields, gauss_volumes, publish_fields
@@ -32,6 +33,7 @@ from .mass_scaling import density_factors, lump_masses
 from .schema import BOUNDARY, MATERIAL, SCHEMA, TOOL, scene_problems
 from .setup_checks import setup_checks
 from .state import CONTACT_STATE, TOOL_STATE, build_boundary, build_elements, build_tools
+from .tool_shapes import tool_surfaces
 
 #: explicit steps between two updates of the contact penalty and the hourglass stiffness
 #: inside a coupling step (50 made the penalty a delayed stiffness that blew up)
@@ -73,7 +75,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                                        mesh)
         for note in notes:
             setup_warning(self.scene, note)
-        return scene_problems(self.materials, self.tools, self.boundary, mesh) + problems
+        return scene_problems(self.materials, self.tools, self.boundary, mesh,
+                              self.scene.base_dir) + problems
 
     # -- declaration and set-up ------------------------------------------------------
     def declare(self, registry, mesh):
@@ -119,6 +122,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         table = HistoryTable()
         self.bc = build_boundary(mesh, self.boundary, table)
         self.tools_arr, self.ct = build_tools(mesh, self.tools, table, p["contact"]["penalty"])
+        self.surf = tool_surfaces(self.tools, mesh, self.scene.base_dir, self.tools_arr,
+                                  len(self.ct.pair_node))
         self.hist = table.arrays()
         self.held = reactions.held_masks(mesh, self.boundary)
         # state
@@ -145,7 +150,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self._update_penalty(start=True)
         # a stack at φ0 > φ_ref carries p(φ0) at t = 0 (the preform is compacted beyond
         # the law's loose-stack reference): touching tools start pressed in to balance it
-        self.preload = preload_tools(self.ct, self.tools_arr, self.X, self.fint)
+        self.preload = preload_tools(self.ct, self.tools_arr, self.X, self.fint,
+                                     self.surf.kind)
         # contact forces, tool forces and spring ω² with the pre-loaded tools (the
         # hourglass springs stay unloaded: x has not moved); mass scaling updates ω² itself
         self._forces(0.0)
@@ -183,7 +189,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         with self._threads():
             ex.compute_forces(t, 0.0, False, self.x, self.vhalf, self.m_node, self.el,
                               self.ct, self.tools_arr, self.hist, self.fint, self.fcon,
-                              self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel)
+                              self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel,
+                              self.surf)
 
     def evaluate_forces(self, t=0.0):
         """Element and contact forces at the current positions ``x`` and time t, then
@@ -313,7 +320,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                     a, b, left, ctrl, self.X, self.x, self.vhalf, self.m_node, fext, self.el,
                     self.ct, self.tools_arr, self.hist, self.bc, self.fint, self.fcon,
                     self.omega2, self.omega2_pairs, self.tool_pos, self.tool_vel, self.st,
-                    out_int)
+                    out_int, self.surf)
                 if status != ex.OK:
                     break
             # the time per element-step decides between one thread and several
@@ -366,7 +373,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                 self.st, self.rho, self.m_node, self.sig, self.ehg, self.kdir, self.jac,
                 self.fe, el.hg_amplitude, el.hg_force, el.hg_stiffness,
                 *(getattr(self.ct, k) for k in CONTACT_STATE),
-                *(getattr(self.tools_arr, k) for k in TOOL_STATE), self.tool_pos,
+                *(getattr(self.tools_arr, k) for k in TOOL_STATE),
+                *(getattr(self.surf, k) for k in SURFACE_STATE), self.tool_pos,
                 self.tool_vel, self.volumes_prev, self.volume_rate]
 
     def snapshot(self):

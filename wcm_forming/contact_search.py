@@ -1,0 +1,224 @@
+"""Gap and normal of a node against a shaped rigid tool (numba kernels).
+
+A tool's surface is fixed in its own frame: a rigid tool translates (prescribed history,
+force-controlled travel), so a node at x is looked up at x − (x_T − x_T⁰) against the
+surface as built at t = 0, and the spatial search is built once and never rebuilt.
+
+Shapes (:data:`PLANE`, :data:`SPHERE`, :data:`CYLINDER`, :data:`MESH`):
+
+- sphere (centre c, radius R): punch g = |x − c| − R, n = (x − c)/|x − c|; a cavity
+  (``inside``) g = R − |x − c|, n = −(x − c)/|x − c|;
+- cylinder (axis through c along a): the same with the radial part of x − c;
+- triangle mesh: the closest point q of the surface to x (closest point to each
+  candidate triangle, Ericson 2005, "Real-Time Collision Detection", 5.1.5), the
+  smoothed normal n_s = Σ λ_i n_i/|Σ λ_i n_i| interpolated from the angle-weighted
+  vertex normals n_i with the barycentric coordinates λ of q, and g = (x − q)·n_s. q
+  and n_s are continuous as a node slides across facet edges (both faces share the
+  edge's vertex normals), so the contact force does not jump there.
+
+The candidates come from a uniform grid over the tool's faces: every face is listed in
+each cell its bounding box, grown by the search band d, overlaps. A point farther than d
+from the surface finds nothing and is out of contact; a node inside the tool deeper than
+d is lost (the penalty keeps penetrations orders of magnitude below d).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+PLANE, SPHERE, CYLINDER, MESH = 0, 1, 2, 3
+
+#: per tool: shape kind, the reference point its motion is measured from (its
+#: ``tool_origin`` at set-up), centre / axis point, unit axis, radius, +1 punch / −1
+#: cavity, search band; packed triangle meshes of all tools (faces index the packed
+#: vertices; ``tri_ptr`` the face range of each tool), vertex normals; per tool the grid
+#: (lower corner, cell size, cells per axis, offset ``cell_ptr`` of its cells in
+#: ``cell_start``, CSR ``cell_start``/``cell_items`` of global face ids); per contact pair
+#: the current normal, gap, closest face, accumulated slip and the slip at the start
+#: of the implicit load step
+Surfaces = namedtuple("Surfaces", [
+    "kind", "ref", "center", "axis", "radius", "sign", "band", "tri_ptr", "verts", "tris",
+    "vnormals", "grid_lo", "grid_h", "grid_dims", "cell_ptr", "cell_start", "cell_items",
+    "pair_normal", "pair_gap", "pair_face", "pair_slip", "pair_slip_start"])
+
+#: the per-pair state a snapshot saves
+SURFACE_STATE = ("pair_normal", "pair_gap", "pair_face", "pair_slip", "pair_slip_start")
+
+
+@njit(cache=True)
+def closest_on_triangle(p0, p1, p2, a, b, c):
+    """Closest point of triangle abc to p: (q0, q1, q2, λa, λb, λc) (Ericson 5.1.5)."""
+    ab = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
+    ac = (c[0] - a[0], c[1] - a[1], c[2] - a[2])
+    ap = (p0 - a[0], p1 - a[1], p2 - a[2])
+    d1 = ab[0] * ap[0] + ab[1] * ap[1] + ab[2] * ap[2]
+    d2 = ac[0] * ap[0] + ac[1] * ap[1] + ac[2] * ap[2]
+    if d1 <= 0.0 and d2 <= 0.0:
+        return a[0], a[1], a[2], 1.0, 0.0, 0.0
+    bp = (p0 - b[0], p1 - b[1], p2 - b[2])
+    d3 = ab[0] * bp[0] + ab[1] * bp[1] + ab[2] * bp[2]
+    d4 = ac[0] * bp[0] + ac[1] * bp[1] + ac[2] * bp[2]
+    if d3 >= 0.0 and d4 <= d3:
+        return b[0], b[1], b[2], 0.0, 1.0, 0.0
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        v = d1 / (d1 - d3)
+        return a[0] + v * ab[0], a[1] + v * ab[1], a[2] + v * ab[2], 1.0 - v, v, 0.0
+    cp = (p0 - c[0], p1 - c[1], p2 - c[2])
+    d5 = ab[0] * cp[0] + ab[1] * cp[1] + ab[2] * cp[2]
+    d6 = ac[0] * cp[0] + ac[1] * cp[1] + ac[2] * cp[2]
+    if d6 >= 0.0 and d5 <= d6:
+        return c[0], c[1], c[2], 0.0, 0.0, 1.0
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        w = d2 / (d2 - d6)
+        return a[0] + w * ac[0], a[1] + w * ac[1], a[2] + w * ac[2], 1.0 - w, 0.0, w
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        w = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        return (b[0] + w * (c[0] - b[0]), b[1] + w * (c[1] - b[1]), b[2] + w * (c[2] - b[2]),
+                0.0, 1.0 - w, w)
+    den = 1.0 / (va + vb + vc)
+    v = vb * den
+    w = vc * den
+    return (a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w,
+            a[2] + ab[2] * v + ac[2] * w, 1.0 - v - w, v, w)
+
+
+@njit(cache=True)
+def mesh_gap(T, p0, p1, p2, surf):
+    """(g, n0, n1, n2, face) of point p (tool frame) against the mesh of tool T; g = inf
+    and face −1 when no face is within the search band."""
+    lo, h, dims = surf.grid_lo[T], surf.grid_h[T], surf.grid_dims[T]
+    c0 = int(math.floor((p0 - lo[0]) / h))
+    c1 = int(math.floor((p1 - lo[1]) / h))
+    c2 = int(math.floor((p2 - lo[2]) / h))
+    if c0 < 0 or c1 < 0 or c2 < 0 or c0 >= dims[0] or c1 >= dims[1] or c2 >= dims[2]:
+        return np.inf, 0.0, 0.0, 0.0, -1
+    cell = surf.cell_ptr[T] + (c0 * dims[1] + c1) * dims[2] + c2
+    best = surf.band[T] * surf.band[T]
+    face = -1
+    q0 = q1 = q2 = l0 = l1 = l2 = 0.0
+    verts, tris = surf.verts, surf.tris
+    for k in range(surf.cell_start[cell], surf.cell_start[cell + 1]):
+        f = surf.cell_items[k]
+        r = closest_on_triangle(p0, p1, p2, verts[tris[f, 0]], verts[tris[f, 1]],
+                                verts[tris[f, 2]])
+        d2 = (p0 - r[0]) ** 2 + (p1 - r[1]) ** 2 + (p2 - r[2]) ** 2
+        if d2 < best or (face < 0 and d2 <= best):
+            best, face = d2, f
+            q0, q1, q2, l0, l1, l2 = r
+    if face < 0:
+        return np.inf, 0.0, 0.0, 0.0, -1
+    vn = surf.vnormals
+    a, b, c = tris[face, 0], tris[face, 1], tris[face, 2]
+    n0 = l0 * vn[a, 0] + l1 * vn[b, 0] + l2 * vn[c, 0]
+    n1 = l0 * vn[a, 1] + l1 * vn[b, 1] + l2 * vn[c, 1]
+    n2 = l0 * vn[a, 2] + l1 * vn[b, 2] + l2 * vn[c, 2]
+    s = 1.0 / math.sqrt(n0 * n0 + n1 * n1 + n2 * n2)
+    n0, n1, n2 = n0 * s, n1 * s, n2 * s
+    return (p0 - q0) * n0 + (p1 - q1) * n1 + (p2 - q2) * n2, n0, n1, n2, face
+
+
+@njit(cache=True)
+def shape_gap(T, x0, x1, x2, pos, surf):
+    """(g, n0, n1, n2, curvature, face) of a node at x against shaped tool T whose
+    reference point is now at pos (3,): gap, unit normal from the tool into the stack,
+    signed curvature 1/r of the normal field (∂n/∂x = curvature · (P − n⊗n), P = I for a
+    sphere, I − a⊗a for a cylinder; 0 for a mesh: its facets are flat) and the closest
+    face (meshes; −1 otherwise)."""
+    p0 = x0 - (pos[0] - surf.ref[T, 0])
+    p1 = x1 - (pos[1] - surf.ref[T, 1])
+    p2 = x2 - (pos[2] - surf.ref[T, 2])
+    kind = surf.kind[T]
+    if kind == MESH:
+        g, n0, n1, n2, f = mesh_gap(T, p0, p1, p2, surf)
+        return g, n0, n1, n2, 0.0, f
+    d0 = p0 - surf.center[T, 0]
+    d1 = p1 - surf.center[T, 1]
+    d2 = p2 - surf.center[T, 2]
+    if kind == CYLINDER:
+        a0, a1, a2 = surf.axis[T, 0], surf.axis[T, 1], surf.axis[T, 2]
+        da = d0 * a0 + d1 * a1 + d2 * a2
+        d0, d1, d2 = d0 - da * a0, d1 - da * a1, d2 - da * a2
+    r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+    if r == 0.0:
+        return np.inf, 0.0, 0.0, 0.0, 0.0, -1
+    sg = surf.sign[T]
+    return (sg * (r - surf.radius[T]), sg * d0 / r, sg * d1 / r, sg * d2 / r, sg / r, -1)
+
+
+@njit(cache=True)
+def pair_gaps(x, pr_node, pr_tool, tool_n, tool_pos, surf, out):
+    """Gap of every pair at positions x with the tools' points at tool_pos (planes as
+    (x − x_T)·n); out (n_pairs,)."""
+    for j in range(pr_node.shape[0]):
+        i, T = pr_node[j], pr_tool[j]
+        if surf.kind[T] == PLANE:
+            out[j] = ((x[i, 0] - tool_pos[T, 0]) * tool_n[T, 0]
+                      + (x[i, 1] - tool_pos[T, 1]) * tool_n[T, 1]
+                      + (x[i, 2] - tool_pos[T, 2]) * tool_n[T, 2])
+        else:
+            out[j] = shape_gap(T, x[i, 0], x[i, 1], x[i, 2], tool_pos[T], surf)[0]
+
+
+@njit(cache=True)
+def brute_gap(p0, p1, p2, verts, tris, vnormals):
+    """(g, face) of a point against every face of a mesh (no band; for the checks)."""
+    best, face = np.inf, -1
+    q0 = q1 = q2 = l0 = l1 = l2 = 0.0
+    for f in range(tris.shape[0]):
+        r = closest_on_triangle(p0, p1, p2, verts[tris[f, 0]], verts[tris[f, 1]],
+                                verts[tris[f, 2]])
+        d2 = (p0 - r[0]) ** 2 + (p1 - r[1]) ** 2 + (p2 - r[2]) ** 2
+        if d2 < best:
+            best, face = d2, f
+            q0, q1, q2, l0, l1, l2 = r
+    a, b, c = tris[face, 0], tris[face, 1], tris[face, 2]
+    g = 0.0
+    for k in range(3):
+        nk = l0 * vnormals[a, k] + l1 * vnormals[b, k] + l2 * vnormals[c, k]
+        g += ((p0, p1, p2)[k] - (q0, q1, q2)[k]) * nk
+    return g, face
+
+
+def build_grid(verts, tris, band, max_cells=2_000_000):
+    """Uniform grid over one mesh: (lower corner, cell size, dims, cell_start, items).
+
+    Cell size: the mean edge length, grown until the grid has at most ``max_cells``
+    cells; the grid spans the faces' bounding box grown by the band."""
+    v = verts[tris]
+    edges = np.linalg.norm(v - np.roll(v, 1, axis=1), axis=2)
+    h = max(float(edges.mean()), band)
+    lo = v.reshape(-1, 3).min(axis=0) - band
+    hi = v.reshape(-1, 3).max(axis=0) + band
+    while True:
+        dims = np.maximum(np.ceil((hi - lo) / h).astype(np.int64), 1)
+        if np.prod(dims) <= max_cells:
+            break
+        h *= 1.25
+    flo = np.floor((v.min(axis=1) - band - lo) / h).astype(np.int64)
+    fhi = np.floor((v.max(axis=1) + band - lo) / h).astype(np.int64)
+    flo = np.clip(flo, 0, dims - 1)
+    fhi = np.clip(fhi, 0, dims - 1)
+    cells, items = [], []
+    for f in range(len(tris)):
+        r = [np.arange(flo[f, k], fhi[f, k] + 1) for k in range(3)]
+        c = ((r[0][:, None, None] * dims[1] + r[1][None, :, None]) * dims[2]
+             + r[2][None, None, :]).ravel()
+        cells.append(c)
+        items.append(np.full(c.size, f, dtype=np.int64))
+    cells = np.concatenate(cells)
+    items = np.concatenate(items)
+    order = np.argsort(cells, kind="stable")
+    start = np.zeros(int(np.prod(dims)) + 1, dtype=np.int64)
+    np.add.at(start, cells + 1, 1)
+    return lo, h, dims, np.cumsum(start), items[order]
+
+
+__all__ = ["CYLINDER", "MESH", "PLANE", "SPHERE", "SURFACE_STATE", "Surfaces", "brute_gap",
+           "build_grid", "closest_on_triangle", "mesh_gap", "pair_gaps", "shape_gap"]
