@@ -15,6 +15,7 @@ must face the stack (its touching nodes on the side the normals point to).
 from __future__ import annotations
 
 import os
+import warnings
 
 import numpy as np
 
@@ -59,7 +60,11 @@ def read_surface(path):
     try:
         import meshio  # lazy: only tool meshes need it
 
-        m = meshio.read(path)
+        with warnings.catch_warnings():
+            # meshio's STL reader tells ASCII from binary with a uint32 product that
+            # overflows (harmlessly) on ASCII files
+            warnings.simplefilter("ignore", RuntimeWarning)
+            m = meshio.read(path)
     except Exception as exc:
         raise ToolMeshError(f"could not be read ({exc})") from None
     tri = [c.data for c in m.cells if c.type == "triangle"]
