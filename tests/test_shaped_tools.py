@@ -8,8 +8,12 @@ from forming_scenes import ELASTIC, NO_OUTPUT, forming
 from wcm_core import Simulation
 from wcm_core.errors import SceneError
 from wcm_core.mesh import stack_mesh
-from wcm_forming.tool_meshes import (cylinder_surface, rectangle_surface, sphere_surface,
-                                     write_surface)
+from wcm_forming.tool_meshes import (
+    cylinder_surface,
+    rectangle_surface,
+    sphere_surface,
+    write_surface,
+)
 
 #: the tilted plane: normal (into the stack, downwards) and a point 0.01 mm above the
 #: block's highest corner
@@ -172,3 +176,60 @@ def test_implicit_sphere_converges_quadratically():
     # residual is below r_k² (a linear rate would need a contraction below r_k itself)
     pairs = [(a, b) for a, b in zip(r[:-1], r[1:]) if 1e-12 < a < 1e-3]
     assert pairs and any(b <= a * a for a, b in pairs), r
+
+
+def sliding_run(tmp_path, n_around=24):
+    """A 2 × 2 × 1 mm elastic block pressed by 2 N onto a faceted cylinder (R = 20 mm,
+    axis y, facets of 2.5°, Coulomb μ = 0.3) and dragged 5 mm along x over it."""
+    R = 20.0
+    verts, tris = cylinder_surface((0.0, 0.0, -R), R, 8.0, n_around, 2,
+                                   angles=(-0.5, 0.5))
+    path = str(tmp_path / "drum.obj")
+    write_surface(path, verts, tris)
+    # the block just above the top of the faceted drum (its vertices are on the circle)
+    mesh = stack_mesh((2.0, 2.0), (2, 2), [0.5, 0.5], origin=(-3.5, -1.0, 1e-3))
+    ts = np.linspace(0.0, 1.0, 11)
+    scene = {
+        "time": {"end": 1.0, "step": 0.02},
+        "preform": {"fiber_volume_content": 0.5},
+        "materials": {"block": ELASTIC},
+        "tools": [{"name": "drum", "side": "bottom", "kind": "mesh", "mesh": path,
+                   "friction": {"law": "coulomb", "coefficient": 0.3}}],
+        "boundary": [{"region": "top", "components": ["x"],
+                      "displacement": [[float(t), [5.0 * max(t - 0.1, 0.0) / 0.9, 0, 0]]
+                                       for t in ts]},
+                     {"region": "top", "force": [[0.0, [0.0, 0.0, 0.0]],
+                                                 [0.1, [0.0, 0.0, -2.0]]]},
+                     {"region": "front", "pin": ["y"]}],
+        "forming": {"damping": 2000.0},
+        "output": NO_OUTPUT,
+    }
+    sim = Simulation(scene, mesh=mesh)
+    res = sim.run()
+    return forming(sim), res.history
+
+
+def test_block_slides_smoothly_over_a_faceted_drum_at_the_coulomb_limit(tmp_path):
+    f, h = sliding_run(tmp_path)
+    t = h["t"]
+    rx = h["forming.top.reaction_x"]
+    # past the crown (the rigid block first rocks onto its new contact line) the drag
+    # follows the drum's slope smoothly: no chatter at the facet edges (the block
+    # crosses about five of them) above 1 % of the mean drag
+    slide = t > 0.45
+    fit = np.polyval(np.polyfit(t[slide], rx[slide], 3), t[slide])
+    chatter = np.abs(rx[slide] - fit).max() / np.abs(rx[slide]).mean()
+    assert chatter < 0.01, chatter
+    # in slip every touching node carries the Coulomb limit |t_T| = μ p
+    ct = f.ct
+    on = ct.pair_pressure > 1e-3 * ct.pair_pressure.max()
+    assert on.sum() >= 4
+    tt = np.linalg.norm(ct.pair_traction[on], axis=1)
+    np.testing.assert_allclose(tt, 0.3 * ct.pair_pressure[on], rtol=1e-6)
+    # and on the tool: the friction force (the pair forces less their normal parts)
+    # over the normal force Σ A p is μ
+    fric = ct.pair_force[on] - (ct.pair_area * ct.pair_pressure)[on, None] \
+        * f.surf.pair_normal[on]
+    ratio = np.linalg.norm(fric.sum(axis=0)) / (ct.pair_area * ct.pair_pressure)[on].sum()
+    assert abs(ratio - 0.3) < 0.01 * 0.3
+    assert f.surf.pair_slip[on].min() > 4.0       # it slid about 5 mm

@@ -24,7 +24,7 @@ def sphere_surface(center, radius, subdivisions=3):
     for _ in range(subdivisions):
         mid = {}
 
-        def middle(a, b):
+        def middle(a, b, mid=mid):
             key = (min(a, b), max(a, b))
             if key not in mid:
                 p = verts[a] + verts[b]
@@ -44,7 +44,8 @@ def sphere_surface(center, radius, subdivisions=3):
 def cylinder_surface(center, radius, length, n_around, n_along=1, axis=1, angles=None):
     """Open cylindrical surface about the line through ``center`` along coordinate
     ``axis`` (0, 1, 2), ``n_around`` facets over the angle range ``angles`` (radians,
-    measured from +z towards +x for axis 1; default the full circle), outward normals."""
+    measured from coordinate (axis + 1) % 3 towards (axis + 2) % 3: from +z towards +x
+    for axis 1; default the full circle), outward normals."""
     a0, a1 = (0.0, 2 * np.pi) if angles is None else angles
     full = angles is None
     n_ang = n_around if full else n_around + 1
@@ -53,8 +54,8 @@ def cylinder_surface(center, radius, length, n_around, n_along=1, axis=1, angles
     u, w = (axis + 1) % 3, (axis + 2) % 3       # (u, w) plane, right-handed with axis
     pts = np.zeros((len(s), n_ang, 3))
     pts[..., axis] = s[:, None]
-    pts[..., w] = radius * np.cos(th)[None, :]
-    pts[..., u] = radius * np.sin(th)[None, :]
+    pts[..., u] = radius * np.cos(th)[None, :]
+    pts[..., w] = radius * np.sin(th)[None, :]
     verts = pts.reshape(-1, 3) + np.asarray(center, float)
     idx = np.arange(len(s) * n_ang).reshape(len(s), n_ang)
     tris = []
