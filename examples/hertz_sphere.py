@@ -75,21 +75,34 @@ def hertz_scene(delta, height, tool="sphere", mesh_file=None, steps=2, penalty=1
     }
 
 
-def run_hertz(delta, tool="sphere", subdivisions=6, **mesh_kw):
-    """(F_quarter·4 / F_Hertz − 1 at each load step, δ of each step, elements, seconds)."""
+def cap_surface(height, a, n):
+    """The sphere's cap over the quarter block, |x|, |y| ≤ 4a, as an n × n grid of
+    quads (two triangles each) on the sphere: facets of a/(n/4) fine enough that their
+    sagitta (the facets lie inside the sphere by up to e²/8R) is far below δ."""
+    s = np.linspace(-0.25 * 4 * a, 4 * a, n + 1)
+    X, Y = np.meshgrid(s, s, indexing="ij")
+    Z = height + R - np.sqrt(R * R - X ** 2 - Y ** 2)
+    verts = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
+    idx = np.arange(verts.shape[0]).reshape(n + 1, n + 1)
+    a0, b0, c0, d0 = idx[:-1, :-1], idx[1:, :-1], idx[1:, 1:], idx[:-1, 1:]
+    # normals downwards, out of the sphere towards the block
+    tris = np.concatenate([np.stack([a0, c0, b0], -1).reshape(-1, 3),
+                           np.stack([a0, d0, c0], -1).reshape(-1, 3)])
+    return verts, tris
+
+
+def run_hertz(delta, tool="sphere", cap_faces=60, steps=2, **mesh_kw):
+    """(F_quarter·4 / F_Hertz − 1 at each load step, δ of each step, elements, seconds);
+    ``tool`` "sphere" (analytic) or "mesh" (:func:`cap_surface`)."""
+    from wcm_forming.tool_meshes import write_surface
+
     mesh, height = hertz_mesh(delta, **mesh_kw)
     with tempfile.TemporaryDirectory() as tmp:
         mesh_file = None
         if tool == "mesh":
-            from wcm_forming.tool_meshes import sphere_surface, write_surface
-            # an icosphere vertex sits at the pole (0, 0, R): rotate one to (0, 0, −R)
-            verts, tris = sphere_surface((0.0, 0.0, 0.0), R, subdivisions)
-            pole = verts[np.argmin(verts[:, 2])]
-            verts = _rotate_onto(verts, pole, np.array([0.0, 0.0, -R]))
-            verts += [0.0, 0.0, height + R]
-            mesh_file = os.path.join(tmp, "sphere.stl")
-            write_surface(mesh_file, verts, tris)
-        scene = hertz_scene(delta, height, tool, mesh_file)
+            mesh_file = os.path.join(tmp, "cap.stl")
+            write_surface(mesh_file, *cap_surface(height, np.sqrt(R * delta), cap_faces))
+        scene = hertz_scene(delta, height, tool, mesh_file, steps=steps)
         t0 = time.time()
         sim = Simulation(scene, mesh=mesh)
         res = sim.run()
@@ -98,17 +111,6 @@ def run_hertz(delta, tool="sphere", subdivisions=6, **mesh_kw):
     d = res.history["forming.ball.displacement"]
     law = 4.0 / 3.0 * E_STAR * np.sqrt(R) * d ** 1.5
     return f / law - 1.0, d, mesh.n_elements, wall
-
-
-def _rotate_onto(verts, a, b):
-    """Rotate the points so that vector a goes onto b (Rodrigues)."""
-    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-    v, c = np.cross(a, b), float(a @ b)
-    if np.linalg.norm(v) < 1e-14:
-        return verts if c > 0 else verts * np.array([1.0, -1.0, -1.0])
-    k = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    rot = np.eye(3) + k + k @ k / (1 + c)
-    return verts @ rot.T
 
 
 def main():

@@ -107,8 +107,8 @@ TOOL = Section({
     "mesh": Str(None, "Surface mesh file of a kind = \"mesh\" tool (any format meshio "
                 "reads: .stl, .obj, .msh, .vtu, .inp; relative to the scene's folder)."),
     "search_distance": Float(None, "Search band of a mesh tool: a node farther than this "
-                             "from the surface is out of contact; default twice the mean "
-                             "edge length.", "mm", gt=0),
+                             "from the surface is out of contact (deeper penetrations are "
+                             "lost); default a quarter of the mean edge length.", "mm", gt=0),
     "side": Region(None, "Stack surface (face region) the tool touches."),
     "region": Region(None, "Same as side: the region whose nodes may touch the tool."),
     "point": Vector(3, None, "A point of the plane at t = 0; absent: touching the surface.",

@@ -1,0 +1,25 @@
+"""A rigid sphere pressed into a thick linear-elastic block: the Hertz law within 3 %.
+
+The coarse set-up of examples/hertz_sphere.py (a/h0 = 5 under the contact; the study
+there refines it: docs/forming.md, "Shaped tools"), for the analytic sphere and for a
+faceted cap given as an STL mesh.
+"""
+
+import importlib.util
+import os
+
+import numpy as np
+import pytest
+
+_SPEC = importlib.util.spec_from_file_location(
+    "hertz_sphere", os.path.join(os.path.dirname(__file__), "..", "examples", "hertz_sphere.py"))
+hertz = importlib.util.module_from_spec(_SPEC)
+_SPEC.loader.exec_module(hertz)
+
+
+@pytest.mark.parametrize("tool", ["sphere", "mesh"])
+def test_sphere_indentation_follows_hertz(tool):
+    err, d, _, _ = hertz.run_hertz(0.02, tool, steps=1)
+    assert d[-1] == pytest.approx(0.02)
+    assert abs(err[-1]) < 0.03, err
+    assert np.isfinite(err[-1])
