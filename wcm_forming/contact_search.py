@@ -38,20 +38,32 @@ PLANE, SPHERE, CYLINDER, MESH = 0, 1, 2, 3
 #: vertices; ``tri_ptr`` the face range of each tool), vertex normals; per tool the grid
 #: (lower corner, cell size, cells per axis, offset ``cell_ptr`` of its cells in
 #: ``cell_start``, CSR ``cell_start``/``cell_items`` of global face ids); per contact pair
-#: the current normal, gap, closest face, accumulated slip and the slip at the start
-#: of the implicit load step
+#: the current normal, gap, closest face, curvature of the normal field, accumulated slip
+#: and the slip at the start of the implicit load step
 Surfaces = namedtuple("Surfaces", [
     "kind", "ref", "center", "axis", "radius", "sign", "band", "tri_ptr", "verts", "tris",
     "vnormals", "grid_lo", "grid_h", "grid_dims", "cell_ptr", "cell_start", "cell_items",
-    "pair_normal", "pair_gap", "pair_face", "pair_slip", "pair_slip_start"])
+    "pair_normal", "pair_gap", "pair_face", "pair_curvature", "pair_slip",
+    "pair_slip_start"])
 
 #: the per-pair state a snapshot saves
-SURFACE_STATE = ("pair_normal", "pair_gap", "pair_face", "pair_slip", "pair_slip_start")
+SURFACE_STATE = ("pair_normal", "pair_gap", "pair_face", "pair_curvature", "pair_slip",
+                 "pair_slip_start")
 
 
 @njit(cache=True)
 def closest_on_triangle(p0, p1, p2, a, b, c):
-    """Closest point of triangle abc to p: (q0, q1, q2, λa, λb, λc) (Ericson 5.1.5)."""
+    """Closest point of triangle abc (3-vectors) to p: (q0, q1, q2, λa, λb, λc)."""
+    return _closest(p0, p1, p2, a[0], a[1], a[2], b[0], b[1], b[2], c[0], c[1], c[2])
+
+
+@njit(cache=True, inline="always")
+def _closest(p0, p1, p2, a0, a1, a2, b0, b1, b2, c0, c1, c2):
+    """Closest point of triangle abc to p on scalars (Ericson 2005, 5.1.5; no arrays, so
+    the search loop touches no reference counts)."""
+    a = (a0, a1, a2)
+    b = (b0, b1, b2)
+    c = (c0, c1, c2)
     ab = (b[0] - a[0], b[1] - a[1], b[2] - a[2])
     ac = (c[0] - a[0], c[1] - a[1], c[2] - a[2])
     ap = (p0 - a[0], p1 - a[1], p2 - a[2])
@@ -89,32 +101,33 @@ def closest_on_triangle(p0, p1, p2, a, b, c):
             a[2] + ab[2] * v + ac[2] * w, 1.0 - v - w, v, w)
 
 
-@njit(cache=True)
-def mesh_gap(T, p0, p1, p2, surf):
+@njit(cache=True, inline="always")
+def _mesh_gap(T, p0, p1, p2, grid_h, grid_lo, grid_dims, cell_ptr, cell_start, cell_items,
+              band, verts, tris, vn):
     """(g, n0, n1, n2, face) of point p (tool frame) against the mesh of tool T; g = inf
     and face −1 when no face is within the search band."""
-    lo, h, dims = surf.grid_lo[T], surf.grid_h[T], surf.grid_dims[T]
-    c0 = int(math.floor((p0 - lo[0]) / h))
-    c1 = int(math.floor((p1 - lo[1]) / h))
-    c2 = int(math.floor((p2 - lo[2]) / h))
-    if c0 < 0 or c1 < 0 or c2 < 0 or c0 >= dims[0] or c1 >= dims[1] or c2 >= dims[2]:
+    h = grid_h[T]
+    c0 = int(math.floor((p0 - grid_lo[T, 0]) / h))
+    c1 = int(math.floor((p1 - grid_lo[T, 1]) / h))
+    c2 = int(math.floor((p2 - grid_lo[T, 2]) / h))
+    d0, d1, d2 = grid_dims[T, 0], grid_dims[T, 1], grid_dims[T, 2]
+    if c0 < 0 or c1 < 0 or c2 < 0 or c0 >= d0 or c1 >= d1 or c2 >= d2:
         return np.inf, 0.0, 0.0, 0.0, -1
-    cell = surf.cell_ptr[T] + (c0 * dims[1] + c1) * dims[2] + c2
-    best = surf.band[T] * surf.band[T]
+    cell = cell_ptr[T] + (c0 * d1 + c1) * d2 + c2
+    best = band[T] * band[T]
     face = -1
     q0 = q1 = q2 = l0 = l1 = l2 = 0.0
-    verts, tris = surf.verts, surf.tris
-    for k in range(surf.cell_start[cell], surf.cell_start[cell + 1]):
-        f = surf.cell_items[k]
-        r = closest_on_triangle(p0, p1, p2, verts[tris[f, 0]], verts[tris[f, 1]],
-                                verts[tris[f, 2]])
-        d2 = (p0 - r[0]) ** 2 + (p1 - r[1]) ** 2 + (p2 - r[2]) ** 2
-        if d2 < best or (face < 0 and d2 <= best):
-            best, face = d2, f
+    for k in range(cell_start[cell], cell_start[cell + 1]):
+        f = cell_items[k]
+        ia, ib, ic = tris[f, 0], tris[f, 1], tris[f, 2]
+        r = _closest(p0, p1, p2, verts[ia, 0], verts[ia, 1], verts[ia, 2], verts[ib, 0],
+                     verts[ib, 1], verts[ib, 2], verts[ic, 0], verts[ic, 1], verts[ic, 2])
+        dd = (p0 - r[0]) ** 2 + (p1 - r[1]) ** 2 + (p2 - r[2]) ** 2
+        if dd < best or (face < 0 and dd <= best):
+            best, face = dd, f
             q0, q1, q2, l0, l1, l2 = r
     if face < 0:
         return np.inf, 0.0, 0.0, 0.0, -1
-    vn = surf.vnormals
     a, b, c = tris[face, 0], tris[face, 1], tris[face, 2]
     n0 = l0 * vn[a, 0] + l1 * vn[b, 0] + l2 * vn[c, 0]
     n1 = l0 * vn[a, 1] + l1 * vn[b, 1] + l2 * vn[c, 1]
@@ -125,37 +138,57 @@ def mesh_gap(T, p0, p1, p2, surf):
 
 
 @njit(cache=True)
-def shape_gap(T, x0, x1, x2, pos, surf):
-    """(g, n0, n1, n2, curvature, face) of a node at x against shaped tool T whose
-    reference point is now at pos (3,): gap, unit normal from the tool into the stack,
-    signed curvature 1/r of the normal field (∂n/∂x = curvature · (P − n⊗n), P = I for a
-    sphere, I − a⊗a for a cylinder; 0 for a mesh: its facets are flat) and the closest
-    face (meshes; −1 otherwise)."""
-    p0 = x0 - (pos[0] - surf.ref[T, 0])
-    p1 = x1 - (pos[1] - surf.ref[T, 1])
-    p2 = x2 - (pos[2] - surf.ref[T, 2])
-    kind = surf.kind[T]
-    if kind == MESH:
-        g, n0, n1, n2, f = mesh_gap(T, p0, p1, p2, surf)
-        return g, n0, n1, n2, 0.0, f
-    d0 = p0 - surf.center[T, 0]
-    d1 = p1 - surf.center[T, 1]
-    d2 = p2 - surf.center[T, 2]
-    if kind == CYLINDER:
-        a0, a1, a2 = surf.axis[T, 0], surf.axis[T, 1], surf.axis[T, 2]
-        da = d0 * a0 + d1 * a1 + d2 * a2
-        d0, d1, d2 = d0 - da * a0, d1 - da * a1, d2 - da * a2
-    r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-    if r == 0.0:
-        return np.inf, 0.0, 0.0, 0.0, 0.0, -1
-    sg = surf.sign[T]
-    return (sg * (r - surf.radius[T]), sg * d0 / r, sg * d1 / r, sg * d2 / r, sg / r, -1)
+def surface_gaps(x, pr_node, pr_tool, tool_pos, surf):
+    """Gap, unit normal (from the tool into the stack), closest face (meshes; −1
+    otherwise) and signed curvature of the normal field of every pair of a shaped tool,
+    into ``surf.pair_gap``, ``pair_normal``, ``pair_face``, ``pair_curvature`` (planes
+    are left to the kernels). ∂n/∂x = curvature · (P − n⊗n), P = I for a sphere,
+    I − a⊗a for a cylinder; 0 for a mesh (flat facets). The arrays are unpacked once
+    here so that the pair loop touches no reference counts."""
+    kind, ref, center, axis, radius, sign = (surf.kind, surf.ref, surf.center, surf.axis,
+                                             surf.radius, surf.sign)
+    grid_h, grid_lo, grid_dims, cell_ptr = surf.grid_h, surf.grid_lo, surf.grid_dims, \
+        surf.cell_ptr
+    cell_start, cell_items, band = surf.cell_start, surf.cell_items, surf.band
+    verts, tris, vn = surf.verts, surf.tris, surf.vnormals
+    gap, nrm, face, curv = surf.pair_gap, surf.pair_normal, surf.pair_face, \
+        surf.pair_curvature
+    for j in range(pr_node.shape[0]):
+        T = pr_tool[j]
+        k = kind[T]
+        if k == PLANE:
+            continue
+        i = pr_node[j]
+        p0 = x[i, 0] - (tool_pos[T, 0] - ref[T, 0])
+        p1 = x[i, 1] - (tool_pos[T, 1] - ref[T, 1])
+        p2 = x[i, 2] - (tool_pos[T, 2] - ref[T, 2])
+        if k == MESH:
+            g, n0, n1, n2, f = _mesh_gap(T, p0, p1, p2, grid_h, grid_lo, grid_dims, cell_ptr,
+                                         cell_start, cell_items, band, verts, tris, vn)
+            gap[j], nrm[j, 0], nrm[j, 1], nrm[j, 2], face[j], curv[j] = g, n0, n1, n2, f, 0.0
+            continue
+        d0 = p0 - center[T, 0]
+        d1 = p1 - center[T, 1]
+        d2 = p2 - center[T, 2]
+        if k == CYLINDER:
+            da = d0 * axis[T, 0] + d1 * axis[T, 1] + d2 * axis[T, 2]
+            d0, d1, d2 = d0 - da * axis[T, 0], d1 - da * axis[T, 1], d2 - da * axis[T, 2]
+        r = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        face[j] = -1
+        if r == 0.0:
+            gap[j], nrm[j, 0], nrm[j, 1], nrm[j, 2], curv[j] = np.inf, 0.0, 0.0, 0.0, 0.0
+            continue
+        sg = sign[T]
+        gap[j] = sg * (r - radius[T])
+        nrm[j, 0], nrm[j, 1], nrm[j, 2] = sg * d0 / r, sg * d1 / r, sg * d2 / r
+        curv[j] = sg / r
 
 
 @njit(cache=True)
 def pair_gaps(x, pr_node, pr_tool, tool_n, tool_pos, surf, out):
     """Gap of every pair at positions x with the tools' points at tool_pos (planes as
-    (x − x_T)·n); out (n_pairs,)."""
+    (x − x_T)·n); out (n_pairs,). Overwrites the pairs' state in ``surf``."""
+    surface_gaps(x, pr_node, pr_tool, tool_pos, surf)
     for j in range(pr_node.shape[0]):
         i, T = pr_node[j], pr_tool[j]
         if surf.kind[T] == PLANE:
@@ -163,7 +196,7 @@ def pair_gaps(x, pr_node, pr_tool, tool_n, tool_pos, surf, out):
                       + (x[i, 1] - tool_pos[T, 1]) * tool_n[T, 1]
                       + (x[i, 2] - tool_pos[T, 2]) * tool_n[T, 2])
         else:
-            out[j] = shape_gap(T, x[i, 0], x[i, 1], x[i, 2], tool_pos[T], surf)[0]
+            out[j] = surf.pair_gap[j]
 
 
 @njit(cache=True)
@@ -221,4 +254,4 @@ def build_grid(verts, tris, band, max_cells=2_000_000):
 
 
 __all__ = ["CYLINDER", "MESH", "PLANE", "SPHERE", "SURFACE_STATE", "Surfaces", "brute_gap",
-           "build_grid", "closest_on_triangle", "mesh_gap", "pair_gaps", "shape_gap"]
+           "build_grid", "closest_on_triangle", "pair_gaps", "surface_gaps"]

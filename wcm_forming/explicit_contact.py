@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .contact_search import PLANE, shape_gap
+from .contact_search import PLANE, surface_gaps
 from .histories import motion
 
 
@@ -77,6 +77,7 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
     cannot leave the tool); in tension it carries no friction.
     """
     fcon[:] = 0.0
+    surface_gaps(x, pr_node, pr_tool, tool_pos, surf)
     span = ct_t[1] - ct_t[0]
     s_time = min(1.0, max(0.0, (t - ct_t[0]) / span)) if span > 0 else 1.0
     for j in range(pr_node.shape[0]):
@@ -88,12 +89,11 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
             n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
             g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
                  + (x[i, 2] - tool_pos[T, 2]) * n2)
+            surf.pair_gap[j] = g
+            surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
         else:
-            g, n0, n1, n2, _, face = shape_gap(T, x[i, 0], x[i, 1], x[i, 2],
-                                                            tool_pos[T], surf)
-            surf.pair_face[j] = face
-        surf.pair_gap[j] = g
-        surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
+            g = surf.pair_gap[j]
+            n0, n1, n2 = surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2]
         omega2_pairs[j] = max(pr_k0[j], pr_k1[j]) * pr_area[j] / m_node[i]
         if (g >= 0.0 and pr_held[j] == 0.0) or g == np.inf:
             pr_p[j] = 0.0

@@ -19,7 +19,7 @@ from numba import njit
 
 from wcm_core.errors import RunError
 
-from .contact_search import CYLINDER, PLANE, pair_gaps, shape_gap
+from .contact_search import CYLINDER, PLANE, pair_gaps, surface_gaps
 from .explicit_contact import tool_positions
 
 
@@ -33,13 +33,14 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
     (without friction in tension), as in the explicit kernel. Shaped tools (``surf``)
     use each node's gap and normal; the normal force A p n(x) of a curved analytic
     surface adds −A p ∂n/∂x to kc (∂n/∂x = κ (P − n⊗n), see
-    :func:`wcm_forming.contact_search.shape_gap`), a mesh's facets none. The friction
+    :func:`wcm_forming.contact_search.surface_gaps`), a mesh's facets none. The friction
     tangent keeps n fixed (its change with x is second order in the small tangential
     penetration). Writes the pair's normal, gap and slip (from the step start's) to
     ``surf``.
     """
     fcon[:] = 0.0
     kc[:] = 0.0
+    surface_gaps(x, pr_node, pr_tool, pos1, surf)
     for j in range(pr_node.shape[0]):
         i, T = pr_node[j], pr_tool[j]
         curv = 0.0
@@ -47,13 +48,12 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
             n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
             g = ((x[i, 0] - pos1[T, 0]) * n0 + (x[i, 1] - pos1[T, 1]) * n1
                  + (x[i, 2] - pos1[T, 2]) * n2)
+            surf.pair_gap[j] = g
+            surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
         else:
-            g, n0, n1, n2, curv, face = shape_gap(T, x[i, 0], x[i, 1], x[i, 2],
-                                                               pos1[T], surf)
-            surf.pair_face[j] = face
+            g, curv = surf.pair_gap[j], surf.pair_curvature[j]
+            n0, n1, n2 = surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2]
         nv = (n0, n1, n2)
-        surf.pair_gap[j] = g
-        surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
         if (g >= 0.0 and pr_held[j] == 0.0) or g == np.inf:
             pr_p[j] = 0.0
             for c in range(3):
