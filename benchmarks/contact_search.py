@@ -3,7 +3,7 @@
 A ply stack (n × n elements in plane, 2 through) under a spherical punch given as an
 icosphere mesh (20·4^k faces) and, for reference, under a plane. Times one explicit force
 evaluation (:func:`wcm_forming.explicit.compute_forces`: element kernel + tools + contact)
-and the contact kernel alone, each the median of ``--repeat`` calls on one thread, and
+and the contact kernel alone, each the fastest of ``--repeat`` calls on one thread, and
 prints the contact's share of the step and the step time over the plane tool's, with the
 machine load. Run ``python benchmarks/contact_search.py`` (``--quick`` for a small case).
 """
@@ -44,12 +44,15 @@ def model(n, tool, path=None):
 
 
 def timed(fn, repeat):
+    """The fastest of ``repeat`` calls: on a shared machine the median measures the
+    scheduler (a call longer than a time slice is often pre-empted), the minimum the
+    work."""
     out = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         out.append(time.perf_counter() - t0)
-    return float(np.median(out))
+    return float(np.min(out))
 
 
 def measure(n, subdivisions, repeat, folder):

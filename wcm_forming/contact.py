@@ -44,6 +44,17 @@ def face_normal(points, quads):
     return nrm / np.linalg.norm(nrm)
 
 
+#: default ``forming.contact.penalty`` per integrator (docs/forming.md, "Shaped tools")
+DEFAULT_PENALTY = {"explicit": 10.0, "implicit": 1000.0}
+
+
+def penalty_factor(params):
+    """The contact penalty factor of ``[forming]`` params: the given one, or the
+    integrator's default (:data:`DEFAULT_PENALTY`)."""
+    given = params["contact"]["penalty"]
+    return float(given) if given is not None else DEFAULT_PENALTY[params["integrator"]]
+
+
 def tool_region(tool):
     """The region (``side`` or ``region``) whose nodes may touch the tool."""
     return tool["side"] if tool["side"] is not None else tool["region"]
@@ -126,3 +137,30 @@ def preload_tools(ct, tools, X, fint, kinds=None):
             preload[T] = float(np.median(pen))
             tools.tool_origin[T] += preload[T] * tools.tool_normal[T]
     return preload
+
+
+def penetrations(model):
+    """Largest penetration (mm) of each tool into the stack now: max −g over its
+    pressed pairs (the penalty's compliance; 0 where nothing presses)."""
+    ct, surf = model.ct, model.surf
+    pen = np.where(ct.pair_pressure > 0.0, -surf.pair_gap, 0.0)
+    pen = np.where(np.isfinite(pen), np.maximum(pen, 0.0), 0.0)
+    out = np.zeros(len(model.tools))
+    np.maximum.at(out, ct.pair_tool, pen)
+    return out
+
+
+def track_compliance(model):
+    """Update and return the run's largest penetration of each tool (mm) and its
+    largest ratio to the tool's travel along its normal (the contact compliance a
+    rigid tool would not have; 0 before the tool has moved)."""
+    pen = penetrations(model)
+    tl = model.tools_arr
+    travel = np.abs(np.einsum("ij,ij->i", model.tool_pos - tl.tool_origin, tl.tool_normal)
+                    + model.preload)
+    rel = np.where(travel > 0.0, pen / np.where(travel > 0.0, travel, 1.0), 0.0)
+    old = getattr(model, "compliance", None)
+    if old is None or len(old[0]) != len(pen):
+        old = (np.zeros(len(pen)), np.zeros(len(pen)))
+    model.compliance = (np.maximum(old[0], pen), np.maximum(old[1], rel))
+    return pen

@@ -16,10 +16,13 @@ Shapes (:data:`PLANE`, :data:`SPHERE`, :data:`CYLINDER`, :data:`MESH`):
   and n_s are continuous as a node slides across facet edges (both faces share the
   edge's vertex normals), so the contact force does not jump there.
 
-The candidates come from a uniform grid over the tool's faces: every face is listed in
-each cell its bounding box, grown by the search band d, overlaps. A point farther than d
-from the surface finds nothing and is out of contact; a node inside the tool deeper than
-d is lost (the penalty keeps penetrations orders of magnitude below d).
+The candidates come from a uniform grid over the tool's faces (cells of about the mean
+edge length h): every face is listed in each cell its bounding box, grown by the search
+band d, overlaps. The closest of the faces listed in a node's cell is exact within d of
+the surface and close up to about a cell beyond it; a node whose cell lists no face is
+out of contact, so a node inside the tool deeper than about d + h would be lost (the
+penalty keeps penetrations orders of magnitude below it, but an implicit load step's
+first iterate sees the whole tool travel of the step: keep that below a cell).
 """
 
 from __future__ import annotations
@@ -105,7 +108,7 @@ def _closest(p0, p1, p2, a0, a1, a2, b0, b1, b2, c0, c1, c2):
 def _mesh_gap(T, p0, p1, p2, grid_h, grid_lo, grid_dims, cell_ptr, cell_start, cell_items,
               band, verts, tris, vn):
     """(g, n0, n1, n2, face) of point p (tool frame) against the mesh of tool T; g = inf
-    and face −1 when no face is within the search band."""
+    and face −1 when its grid cell lists no face."""
     h = grid_h[T]
     c0 = int(math.floor((p0 - grid_lo[T, 0]) / h))
     c1 = int(math.floor((p1 - grid_lo[T, 1]) / h))
@@ -114,7 +117,7 @@ def _mesh_gap(T, p0, p1, p2, grid_h, grid_lo, grid_dims, cell_ptr, cell_start, c
     if c0 < 0 or c1 < 0 or c2 < 0 or c0 >= d0 or c1 >= d1 or c2 >= d2:
         return np.inf, 0.0, 0.0, 0.0, -1
     cell = cell_ptr[T] + (c0 * d1 + c1) * d2 + c2
-    best = band[T] * band[T]
+    best = np.inf        # any face listed in the cell: exact within the band, close beyond
     face = -1
     q0 = q1 = q2 = l0 = l1 = l2 = 0.0
     for k in range(cell_start[cell], cell_start[cell + 1]):
@@ -123,7 +126,7 @@ def _mesh_gap(T, p0, p1, p2, grid_h, grid_lo, grid_dims, cell_ptr, cell_start, c
         r = _closest(p0, p1, p2, verts[ia, 0], verts[ia, 1], verts[ia, 2], verts[ib, 0],
                      verts[ib, 1], verts[ib, 2], verts[ic, 0], verts[ic, 1], verts[ic, 2])
         dd = (p0 - r[0]) ** 2 + (p1 - r[1]) ** 2 + (p2 - r[2]) ** 2
-        if dd < best or (face < 0 and dd <= best):
+        if dd < best:
             best, face = dd, f
             q0, q1, q2, l0, l1, l2 = r
     if face < 0:

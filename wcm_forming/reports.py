@@ -8,6 +8,7 @@ import numpy as np
 from wcm_core.errors import RunError
 
 from . import explicit as ex
+from .contact import track_compliance
 
 _ELEMENT = "hex8, one-point integration, Flanagan-Belytschko hourglass control"
 
@@ -17,7 +18,7 @@ HISTORY_UNITS = {
     "energy_*": "mJ", "dt": "s", "dt_stable": "s", "explicit_steps": "1",
     "added_mass": "t", "newton_iterations": "1", "newton_residual": "N", "load_steps": "1",
     "cutbacks": "1", "fiber_volume_content_mean": "1", "*.force_*": "N",
-    "*.displacement": "mm", "*.reaction_*": "N",
+    "*.displacement": "mm", "*.reaction_*": "N", "*.penetration": "mm",
 }
 
 
@@ -56,8 +57,10 @@ def diagnostics(model):
         d["cutbacks"] = float(s["cutbacks"])
     # fiber volume over current volume: the mean φ the compaction law sees
     d["fiber_volume_content_mean"] = float((model.phi0 * model.vol0).sum() / model.vol_e.sum())
+    pen = track_compliance(model)
     for T, tool in enumerate(model.tools):
         f = tl.tool_force[T]
+        d[f"{tool['name']}.penetration"] = float(pen[T])
         nme = tool["name"]
         d[f"{nme}.force_x"], d[f"{nme}.force_y"], d[f"{nme}.force_z"] = f
         d[f"{nme}.force_normal"] = float(f @ tl.tool_normal[T])
@@ -74,11 +77,18 @@ def summary(model):
     bal, rel = energy_balance_error(model)
     dt_min = float(st[ex.S_DT_MIN]) if np.isfinite(st[ex.S_DT_MIN]) else None
     preload = {t["name"]: float(model.preload[T]) for T, t in enumerate(model.tools)}
+    track_compliance(model)
+    pen, rel = model.compliance
+    # the penalty's compliance: how far each tool sank into the stack beyond a rigid
+    # contact, largest over the run, absolute and over the tool's travel
+    compliance = {t["name"]: {"max_penetration": float(pen[T]),
+                              "max_penetration_over_travel": float(rel[T])}
+                  for T, t in enumerate(model.tools)}
     if model.implicit is not None:
         return {"integrator": "implicit", "element": _ELEMENT, **model.implicit.summary(),
                 "dt_min": dt_min, "dt_max": float(st[ex.S_DT_MAX]), "energies": e,
                 "energy_balance_error": bal, "energy_balance_error_relative": rel,
-                "tool_preload_penetration": preload}
+                "tool_preload_penetration": preload, "contact_compliance": compliance}
     ke, ie = e["kinetic"], e["internal"]
     return {
         "integrator": "explicit",
@@ -95,6 +105,7 @@ def summary(model):
         "added_mass_ratio": model.added_mass / float(model.m_phys.sum()),
         "physical_mass": float(model.m_phys.sum()),
         "tool_preload_penetration": preload,
+        "contact_compliance": compliance,
     }
 
 

@@ -106,9 +106,11 @@ TOOL = Section({
                    "false: outside (a punch)."),
     "mesh": Str(None, "Surface mesh file of a kind = \"mesh\" tool (any format meshio "
                 "reads: .stl, .obj, .msh, .vtu, .inp; relative to the scene's folder)."),
-    "search_distance": Float(None, "Search band of a mesh tool: a node farther than this "
-                             "from the surface is out of contact (deeper penetrations are "
-                             "lost); default a quarter of the mean edge length.", "mm", gt=0),
+    "search_distance": Float(None, "Search band of a mesh tool: its closest point is exact "
+                             "within this distance of the surface, approximate up to about "
+                             "a grid cell (the mean edge length) beyond, and a node farther "
+                             "than that is out of contact (inside the tool: lost); default "
+                             "half the mean edge length.", "mm", gt=0),
     "side": Region(None, "Stack surface (face region) the tool touches."),
     "region": Region(None, "Same as side: the region whose nodes may touch the tool."),
     "point": Vector(3, None, "A point of the plane at t = 0; absent: touching the surface.",
@@ -219,8 +221,15 @@ SCHEMA = Section({
                            ge=0, le=1),
     }, "Hourglass control of the one-point element."),
     "contact": Section({
-        "penalty": Float(10.0, "Penalty factor: contact stiffness per area = penalty × "
-                         "tangent / element length of the touching element.", "1", gt=0),
+        "penalty": Float(None, "Penalty factor: contact stiffness per area = penalty × "
+                         "tangent / element length of the touching element, so a tool "
+                         "sinks into the stack by about 1/penalty of the touching "
+                         "element's compression (history NAME.penetration, summary "
+                         "contact_compliance). Default 10 explicit (the contact springs "
+                         "enter the stable step) and 1000 implicit (no step limit; the "
+                         "same Newton counts measured), where 10 left a force-controlled "
+                         "plate on Mandel's problem 0.8 % of its travel compliant.", "1",
+                         gt=0),
     }, "Penalty contact."),
     "damping": Float(0.0, "Mass-proportional damping α (quasi-static runs).", "1/s", ge=0),
     "energy_tolerance": Float(0.5, "Stop when the energy balance error exceeds this fraction "
