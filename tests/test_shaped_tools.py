@@ -233,3 +233,54 @@ def test_block_slides_smoothly_over_a_faceted_drum_at_the_coulomb_limit(tmp_path
     ratio = np.linalg.norm(fric.sum(axis=0)) / (ct.pair_area * ct.pair_pressure)[on].sum()
     assert abs(ratio - 0.3) < 0.01 * 0.3
     assert f.surf.pair_slip[on].min() > 4.0       # it slid about 5 mm
+
+
+def _gaps(tool, points):
+    """Gap and normal of points against one tool (no motion)."""
+    from wcm_forming.contact_search import pair_gaps
+    from wcm_forming.tool_shapes import build_surfaces
+
+    base = {"origin": None, "axis": None, "radius": None, "edge_radius": None,
+            "inside": False}
+    surf = build_surfaces([{**base, **tool}], {}, np.zeros((1, 3)), len(points))
+    g = np.empty(len(points))
+    pair_gaps(np.asarray(points, float), np.arange(len(points)),
+              np.zeros(len(points), np.int64), np.zeros((1, 3)), np.zeros((1, 3)), surf, g)
+    return g, surf.pair_normal.copy()
+
+
+def test_die_opening_gap_is_continuous_over_face_edge_and_wall():
+    """Die face z = 0 with an opening of radius 10 mm rounded by 2 mm: exact gaps on the
+    face, the wall and the torus edge, continuous (with their normals) along a path that
+    follows the die's surface 0.1 mm away."""
+    die = {"kind": "die", "origin": [0.0, 0.0, 0.0], "axis": [0.0, 0.0, 1.0],
+           "radius": 10.0, "edge_radius": 2.0}
+    g, n = _gaps(die, [[15.0, 0.0, 0.3], [0.0, 9.5, -5.0], [12.0, 0.0, 0.0],
+                       [10.0 + 2 - np.sqrt(0.5) * 2.5, 0.0, -2 + np.sqrt(0.5) * 2.5]])
+    np.testing.assert_allclose(g, [0.3, 0.5, 0.0, 0.5], atol=1e-12)
+    np.testing.assert_allclose(n[0], [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(n[1], [0, -1, 0], atol=1e-12)     # towards the axis
+    np.testing.assert_allclose(n[3], [-np.sqrt(0.5), 0, np.sqrt(0.5)], atol=1e-12)
+    # a path 0.1 mm off the surface: face → quarter torus → wall
+    th = np.linspace(0.0, np.pi / 2, 50)
+    path = np.concatenate([
+        np.stack([np.linspace(16, 12, 20), np.zeros(20), np.full(20, 0.1)], 1),
+        np.stack([12 - 2.1 * np.sin(th), np.zeros(50), -2 + 2.1 * np.cos(th)], 1),
+        np.stack([np.full(20, 9.9), np.zeros(20), np.linspace(-2, -6, 20)], 1)])
+    g, n = _gaps(die, path)
+    np.testing.assert_allclose(g, 0.1, atol=1e-12)
+    assert np.abs(np.diff(n, axis=0)).max() < 0.04       # turns gradually (π/2 in 50)
+
+
+def test_sphere_and_cylinder_gaps_punch_and_cavity():
+    g, n = _gaps({"kind": "sphere", "origin": [0, 0, 0], "radius": 2.0},
+                 [[0, 0, 3.0], [1.0, 0, 0]])
+    np.testing.assert_allclose(g, [1.0, -1.0])
+    g, n = _gaps({"kind": "sphere", "origin": [0, 0, 0], "radius": 2.0, "inside": True},
+                 [[0, 0, 1.5]])
+    np.testing.assert_allclose(g, [0.5])
+    np.testing.assert_allclose(n[0], [0, 0, -1])
+    g, n = _gaps({"kind": "cylinder", "origin": [0, 0, 0], "axis": [0, 1, 0],
+                  "radius": 2.0}, [[0, 7.0, 2.5]])
+    np.testing.assert_allclose(g, [0.5])
+    np.testing.assert_allclose(n[0], [0, 0, 1])

@@ -4,11 +4,16 @@ A tool's surface is fixed in its own frame: a rigid tool translates (prescribed 
 force-controlled travel), so a node at x is looked up at x − (x_T − x_T⁰) against the
 surface as built at t = 0, and the spatial search is built once and never rebuilt.
 
-Shapes (:data:`PLANE`, :data:`SPHERE`, :data:`CYLINDER`, :data:`MESH`):
+Shapes (:data:`PLANE`, :data:`SPHERE`, :data:`CYLINDER`, :data:`MESH`, :data:`DIE`):
 
 - sphere (centre c, radius R): punch g = |x − c| − R, n = (x − c)/|x − c|; a cavity
   (``inside``) g = R − |x − c|, n = −(x − c)/|x − c|;
 - cylinder (axis through c along a): the same with the radial part of x − c;
+- die opening (``die``: a flat die face through c with normal a, a round opening of
+  radius R_d whose edge is rounded with radius r_f): in the (r, z) half-plane about the
+  axis the die is the quarter {r ≥ R_d, z ≤ 0} with its corner rounded, so g = z on the
+  face (r ≥ R_d + r_f), g = R_d − r on the opening's wall (z ≤ −r_f), and on the torus
+  edge g = |(r, z) − (R_d + r_f, −r_f)| − r_f, n along that offset;
 - triangle mesh: the closest point q of the surface to x (closest point to each
   candidate triangle, Ericson 2005, "Real-Time Collision Detection", 5.1.5), the
   smoothed normal n_s = Σ λ_i n_i/|Σ λ_i n_i| interpolated from the angle-weighted
@@ -33,19 +38,20 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-PLANE, SPHERE, CYLINDER, MESH = 0, 1, 2, 3
+PLANE, SPHERE, CYLINDER, MESH, DIE = 0, 1, 2, 3, 4
 
 #: per tool: shape kind, the reference point its motion is measured from (its
-#: ``tool_origin`` at set-up), centre / axis point, unit axis, radius, +1 punch / −1
-#: cavity, search band; packed triangle meshes of all tools (faces index the packed
+#: ``tool_origin`` at set-up), centre / axis point, unit axis, radius, edge radius (die),
+#: +1 punch / −1 cavity, search band; packed triangle meshes of all tools (faces index the packed
 #: vertices; ``tri_ptr`` the face range of each tool), vertex normals; per tool the grid
 #: (lower corner, cell size, cells per axis, offset ``cell_ptr`` of its cells in
 #: ``cell_start``, CSR ``cell_start``/``cell_items`` of global face ids); per contact pair
 #: the current normal, gap, closest face, curvature of the normal field, accumulated slip
 #: and the slip at the start of the implicit load step
 Surfaces = namedtuple("Surfaces", [
-    "kind", "ref", "center", "axis", "radius", "sign", "band", "tri_ptr", "verts", "tris",
-    "vnormals", "grid_lo", "grid_h", "grid_dims", "cell_ptr", "cell_start", "cell_items",
+    "kind", "ref", "center", "axis", "radius", "edge_radius", "sign", "band", "tri_ptr",
+    "verts", "tris", "vnormals", "grid_lo", "grid_h", "grid_dims", "cell_ptr", "cell_start",
+    "cell_items",
     "pair_normal", "pair_gap", "pair_face", "pair_curvature", "pair_slip",
     "pair_slip_start"])
 
@@ -173,6 +179,32 @@ def surface_gaps(x, pr_node, pr_tool, tool_pos, surf):
         d0 = p0 - center[T, 0]
         d1 = p1 - center[T, 1]
         d2 = p2 - center[T, 2]
+        if k == DIE:
+            a0, a1, a2 = axis[T, 0], axis[T, 1], axis[T, 2]
+            z = d0 * a0 + d1 * a1 + d2 * a2
+            r0, r1, r2 = d0 - z * a0, d1 - z * a1, d2 - z * a2
+            r = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            if r > 0.0:
+                r0, r1, r2 = r0 / r, r1 / r, r2 / r
+            face[j] = -1
+            curv[j] = 0.0        # the tangent keeps n fixed on the die
+            rf = surf.edge_radius[T]
+            rc = radius[T] + rf
+            if r >= rc:                          # the die face
+                gap[j], nrm[j, 0], nrm[j, 1], nrm[j, 2] = z, a0, a1, a2
+            elif z <= -rf:                       # the opening's wall
+                gap[j], nrm[j, 0], nrm[j, 1], nrm[j, 2] = radius[T] - r, -r0, -r1, -r2
+            else:                                # the rounded edge (torus)
+                dr, dz = r - rc, z + rf
+                dist = math.sqrt(dr * dr + dz * dz)
+                if dist == 0.0:
+                    gap[j], nrm[j, 0], nrm[j, 1], nrm[j, 2] = np.inf, 0.0, 0.0, 0.0
+                    continue
+                gap[j] = dist - rf
+                nrm[j, 0] = (dr * r0 + dz * a0) / dist
+                nrm[j, 1] = (dr * r1 + dz * a1) / dist
+                nrm[j, 2] = (dr * r2 + dz * a2) / dist
+            continue
         if k == CYLINDER:
             da = d0 * axis[T, 0] + d1 * axis[T, 1] + d2 * axis[T, 2]
             d0, d1, d2 = d0 - da * axis[T, 0], d1 - da * axis[T, 1], d2 - da * axis[T, 2]
@@ -256,5 +288,5 @@ def build_grid(verts, tris, band, max_cells=2_000_000):
     return lo, h, dims, np.cumsum(start), items[order]
 
 
-__all__ = ["CYLINDER", "MESH", "PLANE", "SPHERE", "SURFACE_STATE", "Surfaces", "brute_gap",
+__all__ = ["CYLINDER", "DIE", "MESH", "PLANE", "SPHERE", "SURFACE_STATE", "Surfaces", "brute_gap",
            "build_grid", "closest_on_triangle", "pair_gaps", "surface_gaps"]

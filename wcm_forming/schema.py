@@ -44,7 +44,8 @@ def _tool_check(t, path):
 
 
 _SHAPE_KEYS = {"plane": ("point",), "sphere": ("origin", "radius"),
-               "cylinder": ("origin", "axis", "radius"), "mesh": ("mesh",)}
+               "cylinder": ("origin", "axis", "radius"), "mesh": ("mesh",),
+               "die": ("origin", "axis", "radius", "edge_radius")}
 
 
 def _shape_check(t, path):
@@ -53,7 +54,7 @@ def _shape_check(t, path):
     problems = [(f"{path}.{k}", f"required for a kind = \"{kind}\" tool")
                 for k in _SHAPE_KEYS[kind] if k != "point" and t[k] is None]
     used = set(_SHAPE_KEYS[kind]) | ({"origin"} if kind == "mesh" else set())
-    for k in ("point", "origin", "axis", "radius", "mesh", "search_distance"):
+    for k in ("point", "origin", "axis", "radius", "edge_radius", "mesh", "search_distance"):
         if t[k] is not None and k not in used and not (k == "search_distance"
                                                         and kind == "mesh"):
             problems.append((f"{path}.{k}", f"not used by a kind = \"{kind}\" tool"))
@@ -94,14 +95,19 @@ MATERIAL = Section({
 
 TOOL = Section({
     "name": Str(doc="Name of the tool (history columns forming.NAME.*)."),
-    "kind": Choice(("plane", "sphere", "cylinder", "mesh"), "plane", "Tool shape: an "
-                   "analytic plane (point, normal), sphere (origin = centre, radius), "
-                   "cylinder (origin on the axis, axis, radius) or a triangle surface mesh "
-                   "(mesh = file, normals pointing from the tool to the stack)."),
+    "kind": Choice(("plane", "sphere", "cylinder", "die", "mesh"), "plane", "Tool shape: "
+                   "an analytic plane (point, normal), sphere (origin = centre, radius), "
+                   "cylinder (origin on the axis, axis, radius), die opening (origin = "
+                   "centre of the opening on the die face, axis = face normal towards the "
+                   "stack, radius of the opening, edge_radius of its rounded edge) or a "
+                   "triangle surface mesh (mesh = file, normals pointing from the tool to "
+                   "the stack)."),
     "origin": Vector(3, None, "Sphere centre, a point of the cylinder's axis, or the "
                      "translation of a tool mesh, at t = 0.", "mm"),
-    "axis": Vector(3, None, "Axis direction of a cylinder."),
-    "radius": Float(None, "Radius of a sphere or cylinder.", "mm", gt=0),
+    "axis": Vector(3, None, "Axis direction of a cylinder; normal of a die's face, from "
+                   "the die towards the stack."),
+    "radius": Float(None, "Radius of a sphere, cylinder or die opening.", "mm", gt=0),
+    "edge_radius": Float(None, "Radius of the rounded edge of a die opening.", "mm", gt=0),
     "inside": Bool(False, "The stack is inside the sphere or cylinder (a die cavity); "
                    "false: outside (a punch)."),
     "mesh": Str(None, "Surface mesh file of a kind = \"mesh\" tool (any format meshio "

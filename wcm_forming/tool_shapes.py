@@ -3,13 +3,15 @@ packed :class:`~wcm_forming.contact_search.Surfaces` the contact kernels read.
 
 ``kind`` = "plane" (the analytic plane of :mod:`wcm_forming.contact`), "sphere",
 "cylinder" (analytic, placed by ``origin``, ``axis``, ``radius``; ``inside`` for a
-cavity) or "mesh": a triangle surface read with meshio (STL, OBJ, Gmsh .msh, VTU, Abaqus
-.inp shell faces; quads are split in two triangles), translated by ``origin``. A tool
-mesh is refused, naming the file and the face, when it cannot be read, has no surface
-cells, has a degenerate face (zero area or a repeated vertex), an edge shared by more
-than two faces or two neighbours of opposite orientation, or normals pointing into the
-tool: a closed surface must enclose a positive volume (outward normals), an open one
-must face the stack (its touching nodes on the side the normals point to).
+cavity), "die" (a flat die face through ``origin`` with normal ``axis`` and a round
+opening of ``radius`` whose edge is rounded by ``edge_radius``) or "mesh": a triangle
+surface read with meshio (STL, OBJ, Gmsh .msh, VTU, Abaqus .inp shell faces; quads are
+split in two triangles), translated by ``origin``. A tool mesh is refused, naming the
+file and the face, when it cannot be read, has no surface cells, has a degenerate face
+(zero area or a repeated vertex), an edge shared by more than two faces or two
+neighbours of opposite orientation, or normals pointing into the tool: a closed surface
+must enclose a positive volume (outward normals), an open one must face the stack (its
+touching nodes on the side the normals point to).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 
 from .contact_search import (
     CYLINDER,
+    DIE,
     MESH,
     PLANE,
     SPHERE,
@@ -30,7 +33,7 @@ from .contact_search import (
     pair_gaps,
 )
 
-KINDS = {"plane": PLANE, "sphere": SPHERE, "cylinder": CYLINDER, "mesh": MESH}
+KINDS = {"plane": PLANE, "sphere": SPHERE, "cylinder": CYLINDER, "mesh": MESH, "die": DIE}
 
 
 class ToolMeshError(ValueError):
@@ -176,6 +179,7 @@ def build_surfaces(tools, meshes, tool_origin, n_pairs):
     kind = np.array([KINDS[t.get("kind", "plane")] for t in tools], dtype=np.int64)
     center, axis = np.zeros((nt, 3)), np.tile([0.0, 0.0, 1.0], (nt, 1))
     radius, sign, band = np.ones(nt), np.ones(nt), np.zeros(nt)
+    edge = np.zeros(nt)
     vs, ts, vns, tri_ptr = [np.zeros((0, 3))], [np.zeros((0, 3), np.int64)], \
         [np.zeros((0, 3))], [0]
     lo, hh, dims, cptr = np.zeros((nt, 3)), np.ones(nt), np.ones((nt, 3), np.int64), [0]
@@ -189,6 +193,8 @@ def build_surfaces(tools, meshes, tool_origin, n_pairs):
         if tool.get("radius") is not None:
             radius[T] = tool["radius"]
         sign[T] = -1.0 if tool.get("inside") else 1.0
+        if tool.get("edge_radius") is not None:
+            edge[T] = tool["edge_radius"]
         if kind[T] == MESH:
             verts, tris = meshes[T]
             _, vn = vertex_normals(verts, tris)
@@ -206,7 +212,7 @@ def build_surfaces(tools, meshes, tool_origin, n_pairs):
         else:
             cptr.append(cptr[-1])
         tri_ptr.append(nf)
-    return Surfaces(kind, tool_origin.copy(), center, axis, radius, sign, band,
+    return Surfaces(kind, tool_origin.copy(), center, axis, radius, edge, sign, band,
                     np.asarray(tri_ptr, np.int64), np.concatenate(vs), np.concatenate(ts),
                     np.concatenate(vns), lo, hh, dims, np.asarray(cptr, np.int64),
                     np.concatenate(starts), np.concatenate(items),
