@@ -198,8 +198,9 @@ def build_surfaces(tools, meshes, tool_origin, n_pairs):
         if kind[T] == MESH:
             verts, tris = meshes[T]
             _, vn = vertex_normals(verts, tris)
-            edge = float(np.linalg.norm(verts[tris[:, 1]] - verts[tris[:, 0]], axis=1).mean())
-            band[T] = tool.get("search_distance") or 0.5 * edge
+            mean_edge = float(np.linalg.norm(verts[tris[:, 1]] - verts[tris[:, 0]],
+                                             axis=1).mean())
+            band[T] = tool.get("search_distance") or 0.5 * mean_edge
             lo[T], hh[T], dims[T], start, it = build_grid(verts, tris, band[T])
             vs.append(verts)
             ts.append(tris + nv)
