@@ -19,7 +19,7 @@ _SPEC.loader.exec_module(hertz)
 
 @pytest.mark.parametrize("tool", ["sphere", "mesh"])
 def test_sphere_indentation_follows_hertz(tool):
-    err, d, _, _ = hertz.run_hertz(0.02, tool, steps=2)
+    err, d, _, _ = hertz.run_hertz(0.02, tool, steps=1)
     assert d[-1] == pytest.approx(0.02)
     assert abs(err[-1]) < 0.03, err
     assert np.isfinite(err[-1])

@@ -78,11 +78,11 @@ def summary(model):
     dt_min = float(st[ex.S_DT_MIN]) if np.isfinite(st[ex.S_DT_MIN]) else None
     preload = {t["name"]: float(model.preload[T]) for T, t in enumerate(model.tools)}
     track_compliance(model)
-    pen, rel = model.compliance
+    pen, over_travel = model.compliance
     # the penalty's compliance: how far each tool sank into the stack beyond a rigid
     # contact, largest over the run, absolute and over the tool's travel
     compliance = {t["name"]: {"max_penetration": float(pen[T]),
-                              "max_penetration_over_travel": float(rel[T])}
+                              "max_penetration_over_travel": float(over_travel[T])}
                   for T, t in enumerate(model.tools)}
     if model.implicit is not None:
         return {"integrator": "implicit", "element": _ELEMENT, **model.implicit.summary(),
