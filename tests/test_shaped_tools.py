@@ -284,3 +284,30 @@ def test_sphere_and_cylinder_gaps_punch_and_cavity():
                   "radius": 2.0}, [[0, 7.0, 2.5]])
     np.testing.assert_allclose(g, [0.5])
     np.testing.assert_allclose(n[0], [0, 0, 1])
+
+
+def test_force_controlled_sphere_balances_its_press_and_reports_its_compliance():
+    """Implicit, a sphere under 0.5 N (force control along its normal): the contact
+    force equals the press force, and with the implicit default penalty (1000) the
+    sphere sinks into the stack by less than 0.1 % of its travel (summary.json)."""
+    mesh = stack_mesh((10.0, 10.0), (10, 10), [0.5] * 4)
+    scene = {
+        "time": {"end": 1.0, "step": 0.5},
+        "preform": {"fiber_volume_content": 0.5},
+        "materials": {"b": {"density": 1e-6, "membrane": {
+            "law": "linear-elastic", "youngs_modulus": 10.0, "poisson_ratio": 0.3}}},
+        "tools": [{"name": "ball", "kind": "sphere", "origin": [5.0, 5.0, 7.0], "radius": 5.0,
+                   "side": "top", "force": [[0.0, 0.0], [1.0, 0.5]], "mass": 1e-3,
+                   "normal": [0.0, 0.0, -1.0]}],
+        "boundary": [{"region": "bottom", "fix": True}],
+        "forming": {"integrator": "implicit"},
+        "output": NO_OUTPUT,
+    }
+    res = Simulation(scene, mesh=mesh).run()
+    h = res.history
+    assert h["forming.ball.force_normal"][-1] == pytest.approx(0.5, rel=1e-6)   # Newton tol.
+    travel = h["forming.ball.displacement"][-1]
+    assert travel > 0.05
+    comp = res.summary["submodels"]["forming"]["contact_compliance"]["ball"]
+    assert 0.0 < comp["max_penetration"] == pytest.approx(h["forming.ball.penetration"].max())
+    assert comp["max_penetration_over_travel"] < 1e-3
