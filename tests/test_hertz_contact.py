@@ -2,7 +2,8 @@
 
 The coarse set-up of examples/hertz_sphere.py (a/h0 = 5 under the contact; the study
 there refines it: docs/forming.md, "Shaped tools"), for the analytic sphere and for a
-faceted cap given as an STL mesh.
+faceted cap given as an STL mesh (measured −2.2 % and −2.4 %; 4913 elements,
+implicit, one load step each).
 """
 
 import importlib.util
@@ -17,6 +18,7 @@ hertz = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(hertz)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tool", ["sphere", "mesh"])
 def test_sphere_indentation_follows_hertz(tool):
     err, d, _, _ = hertz.run_hertz(0.02, tool, steps=1)
