@@ -373,9 +373,9 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
                 self.st, self.rho, self.m_node, self.sig, self.ehg, self.kdir, self.jac,
                 self.fe, el.hg_amplitude, el.hg_force, el.hg_stiffness,
                 *(getattr(self.ct, k) for k in CONTACT_STATE),
-                *(getattr(self.tools_arr, k) for k in TOOL_STATE),
-                *(getattr(self.surf, k) for k in SURFACE_STATE), self.tool_pos,
-                self.tool_vel, self.volumes_prev, self.volume_rate]
+                *(getattr(self.tools_arr, k) for k in TOOL_STATE), self.tool_pos,
+                self.tool_vel, self.volumes_prev, self.volume_rate,
+                *(getattr(self.surf, k) for k in SURFACE_STATE)]   # last: older checkpoints
 
     def snapshot(self):
         s = {"t": self.t, "arrays": [a.copy() for a in self._state_arrays()],
