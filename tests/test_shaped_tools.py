@@ -300,7 +300,7 @@ def test_force_controlled_sphere_balances_its_press_and_reports_its_compliance()
                    "side": "top", "force": [[0.0, 0.0], [1.0, 0.5]], "mass": 1e-3,
                    "normal": [0.0, 0.0, -1.0]}],
         "boundary": [{"region": "bottom", "fix": True}],
-        "forming": {"integrator": "implicit"},
+        "forming": {"integrator": "implicit", "contact": {"penalty": 1000.0}},
         "output": NO_OUTPUT,
     }
     res = Simulation(scene, mesh=mesh).run()

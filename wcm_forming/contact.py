@@ -44,17 +44,6 @@ def face_normal(points, quads):
     return nrm / np.linalg.norm(nrm)
 
 
-#: default ``forming.contact.penalty`` per integrator (docs/forming.md, "Shaped tools")
-DEFAULT_PENALTY = {"explicit": 10.0, "implicit": 1000.0}
-
-
-def penalty_factor(params):
-    """The contact penalty factor of ``[forming]`` params: the given one, or the
-    integrator's default (:data:`DEFAULT_PENALTY`)."""
-    given = params["contact"]["penalty"]
-    return float(given) if given is not None else DEFAULT_PENALTY[params["integrator"]]
-
-
 def tool_region(tool):
     """The region (``side`` or ``region``) whose nodes may touch the tool."""
     return tool["side"] if tool["side"] is not None else tool["region"]

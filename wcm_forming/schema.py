@@ -227,15 +227,11 @@ SCHEMA = Section({
                            ge=0, le=1),
     }, "Hourglass control of the one-point element."),
     "contact": Section({
-        "penalty": Float(None, "Penalty factor: contact stiffness per area = penalty × "
+        "penalty": Float(10.0, "Penalty factor: contact stiffness per area = penalty × "
                          "tangent / element length of the touching element, so a tool "
                          "sinks into the stack by about 1/penalty of the touching "
                          "element's compression (history NAME.penetration, summary "
-                         "contact_compliance). Default 10 explicit (the contact springs "
-                         "enter the stable step) and 1000 implicit (no step limit; the "
-                         "same Newton counts measured), where 10 left a force-controlled "
-                         "plate on Mandel's problem 0.8 % of its travel compliant.", "1",
-                         gt=0),
+                         "contact_compliance).", "1", gt=0),
     }, "Penalty contact."),
     "damping": Float(0.0, "Mass-proportional damping α (quasi-static runs).", "1/s", ge=0),
     "energy_tolerance": Float(0.5, "Stop when the energy balance error exceeds this fraction "

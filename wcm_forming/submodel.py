@@ -21,7 +21,7 @@ from wcm_core.schema import SectionList, SectionMap, validate
 
 from . import explicit as ex
 from . import reactions, reports
-from .contact import penalty_factor, preload_tools
+from .contact import preload_tools
 from .contact_search import SURFACE_STATE
 from .coupled_step import ImplicitSkeletonMethods
 from .element import element_geometry
@@ -121,7 +121,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self._masses()
         table = HistoryTable()
         self.bc = build_boundary(mesh, self.boundary, table)
-        self.tools_arr, self.ct = build_tools(mesh, self.tools, table, penalty_factor(p))
+        self.tools_arr, self.ct = build_tools(mesh, self.tools, table, p["contact"]["penalty"])
         self.surf = tool_surfaces(self.tools, mesh, self.scene.base_dir, self.tools_arr,
                                   len(self.ct.pair_node))
         self.hist = table.arrays()
