@@ -233,6 +233,7 @@ def test_block_slides_smoothly_over_a_faceted_drum_at_the_coulomb_limit(tmp_path
     ratio = np.linalg.norm(fric.sum(axis=0)) / (ct.pair_area * ct.pair_pressure)[on].sum()
     assert abs(ratio - 0.3) < 0.01 * 0.3
     assert f.surf.pair_slip[on].min() > 4.0       # it slid about 5 mm
+    assert abs(f.energy_balance_error()[1]) < 1e-3   # measured 2e-8
 
 
 def _gaps(tool, points):
@@ -311,3 +312,38 @@ def test_force_controlled_sphere_balances_its_press_and_reports_its_compliance()
     comp = res.summary["submodels"]["forming"]["contact_compliance"]["ball"]
     assert 0.0 < comp["max_penetration"] == pytest.approx(h["forming.ball.penetration"].max())
     assert comp["max_penetration_over_travel"] < 1e-3
+
+
+def test_sheet_drawn_into_a_die_opening_by_a_spherical_punch():
+    """Explicit: a 1 mm sheet pushed 4 mm into a die opening (radius 9 mm, edge radius
+    2 mm, Coulomb 0.2) by a sphere of radius 8 mm: it wraps the punch (the bottom under
+    the pole follows the punch to 0.05 mm), the die's rounded edge carries it, and the
+    energy balances to 1 %."""
+    mesh = stack_mesh((40.0, 40.0), (16, 16), [0.5, 0.5], origin=(-20.0, -20.0, 0.0))
+    scene = {
+        "time": {"end": 0.02, "step": 0.005},
+        "preform": {"fiber_volume_content": 0.5},
+        "materials": {"b": {"density": 1.8e-9, "membrane": {
+            "law": "linear-elastic", "youngs_modulus": 1000.0, "poisson_ratio": 0.3}}},
+        "tools": [{"name": "punch", "kind": "sphere", "origin": [0.0, 0.0, 9.001],
+                   "radius": 8.0, "side": "top",
+                   "displacement": [[0.0, [0.0, 0.0, 0.0]], [0.02, [0.0, 0.0, -4.0]]]},
+                  {"name": "die", "kind": "die", "origin": [0.0, 0.0, -1e-3],
+                   "axis": [0.0, 0.0, 1.0], "radius": 9.0, "edge_radius": 2.0,
+                   "side": "bottom", "friction": {"law": "coulomb", "coefficient": 0.2}}],
+        "forming": {"mass_scaling": {"type": "selective", "target_dt": 2e-6}},
+        "output": NO_OUTPUT,
+    }
+    sim = Simulation(scene, mesh=mesh)
+    res = sim.run()
+    f = forming(sim)
+    centre = np.flatnonzero(np.linalg.norm(f.X[:, :2], axis=1) < 1e-9)
+    bottom = centre[np.argmin(f.X[centre, 2])]
+    assert f.x[bottom, 2] == pytest.approx(1.001 - 4.0 - 1.0, abs=0.05)
+    ct = f.ct
+    r = np.linalg.norm(f.x[ct.pair_node, :2], axis=1)
+    die = ct.pair_tool == 1
+    edge = die & (ct.pair_pressure > 0) & (r > 9.0) & (r < 11.0)
+    assert edge.any()                             # pressed on the rounded edge
+    assert res.history["forming.die.force_normal"][-1] > 0
+    assert abs(f.energy_balance_error()[1]) < 0.01   # measured 1e-3 on 20 x 20
