@@ -46,18 +46,19 @@ PLANE, SPHERE, CYLINDER, MESH, DIE = 0, 1, 2, 3, 4
 #: vertices; ``tri_ptr`` the face range of each tool), vertex normals; per tool the grid
 #: (lower corner, cell size, cells per axis, offset ``cell_ptr`` of its cells in
 #: ``cell_start``, CSR ``cell_start``/``cell_items`` of global face ids); per contact pair
-#: the current normal, gap, closest face, curvature of the normal field, accumulated slip
-#: and the slip at the start of the implicit load step
+#: the current normal, gap, closest face, curvature of the normal field, accumulated slip,
+#: the slip at the start of the implicit load step and the augmented-Lagrangian pressure
+#: λ (implicit, ``contact.augmented_iterations``; any tool kind)
 Surfaces = namedtuple("Surfaces", [
     "kind", "ref", "center", "axis", "radius", "edge_radius", "sign", "band", "tri_ptr",
     "verts", "tris", "vnormals", "grid_lo", "grid_h", "grid_dims", "cell_ptr", "cell_start",
     "cell_items",
     "pair_normal", "pair_gap", "pair_face", "pair_curvature", "pair_slip",
-    "pair_slip_start"])
+    "pair_slip_start", "pair_lambda"])
 
 #: the per-pair state a snapshot saves
 SURFACE_STATE = ("pair_normal", "pair_gap", "pair_face", "pair_curvature", "pair_slip",
-                 "pair_slip_start")
+                 "pair_slip_start", "pair_lambda")
 
 
 @njit(cache=True)

@@ -44,7 +44,7 @@ from wcm_core.tolerance import ScaledTolerance, roundoff_floor
 from . import explicit as ex
 from .explicit_contact import tool_positions
 from .histories import boundary_forces, history_value, prescribed_values
-from .implicit_contact import contact_forces, tool_blocks, tool_residual, touch
+from .implicit_contact import augment, contact_forces, tool_blocks, tool_residual, touch
 from .linear_solver import FormingSolver, body_labels, body_rigid_modes
 from .stiffness import StiffnessPattern, element_stiffness
 
@@ -388,6 +388,11 @@ class QuasiStatic:
                 h = dt - tau
             self.begin(t + tau, h, fext)
             ok, x, its = self.newton(self.guess())
+            if ok and self.m.params["contact"]["augmented_iterations"]:
+                ok, x, its2, n_aug = augment(self, x, self.m.params["contact"])
+                its += its2
+                self.stats["augmented_updates"] = self.stats.get("augmented_updates",
+                                                                 0) + n_aug
             its_total += its
             if not ok:
                 self.restore_start()

@@ -30,7 +30,9 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
 
     Writes the tractions (pr_p, pr_tt), pair forces pr_fc, nodal forces fcon and the
     3 × 3 stiffness kc = −∂f/∂x of every pair. Pairs with ``pr_held`` 1 also pull
-    (without friction in tension), as in the explicit kernel. Shaped tools (``surf``)
+    (without friction in tension), as in the explicit kernel. The normal pressure is
+    p = λ − k g with the augmented-Lagrangian pressure λ of :func:`augment` (0 unless
+    ``contact.augmented_iterations`` > 0). Shaped tools (``surf``)
     use each node's gap and normal; the normal force A p n(x) of a curved analytic
     surface adds −A p ∂n/∂x to kc (∂n/∂x = κ (P − n⊗n), see
     :func:`wcm_forming.contact_search.surface_gaps`), a mesh's facets none. The friction
@@ -54,15 +56,15 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
             g, curv = surf.pair_gap[j], surf.pair_curvature[j]
             n0, n1, n2 = surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2]
         nv = (n0, n1, n2)
-        if (g >= 0.0 and pr_held[j] == 0.0) or g == np.inf:
+        k, A = pr_k[j], pr_area[j]
+        p = surf.pair_lambda[j] - k * g        # augmented Lagrangian: λ = 0 plain penalty
+        if (p <= 0.0 and pr_held[j] == 0.0) or g == np.inf:
             pr_p[j] = 0.0
             for c in range(3):
                 pr_tt[j, c] = 0.0
                 pr_fc[j, c] = 0.0
             continue
-        k, A = pr_k[j], pr_area[j]
         kt = tool_ktr[T] * k
-        p = -k * g
         t = np.empty(3)
         for c in range(3):
             t[c] = tt0[j, c] - kt * ((x[i, c] - x0[i, c]) - dpos[T, c])
@@ -110,6 +112,49 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
             pr_tt[j, c] = t[c]
             pr_fc[j, c] = A * (p * nv[c] + t[c])
             fcon[i, c] += pr_fc[j, c]
+
+
+def augment(qs, x, contact):
+    """Uzawa updates of the augmented-Lagrangian pressures after a converged load step.
+
+    λ_j ← p_j (the converged pressure), then Newton again from x, until the pressure the
+    penetration still carries, Σ A_j |p_j − λ_j| (the penetration is (p − λ)/k), is at
+    most ``contact["augmented_tolerance"]`` · penalty · Σ A_j p_j: the penetration as a
+    fraction of the touching elements' compression under the same pressure (plain
+    penalty: 1/penalty), or until ``contact["augmented_iterations"]`` updates are spent.
+    Each update shrinks the penetration by about K_node/(k A + K_node) (the penalty
+    spring k A in series with the stack's stiffness at the node), without stiffening the
+    friction or the Newton matrix.
+
+    Parameters
+    ----------
+    qs : QuasiStatic
+        The implicit integrator, after a converged :meth:`newton` at x.
+    x : ndarray (n, 3)
+        Its converged positions.
+    contact : dict
+        The ``forming.contact`` parameters.
+
+    Returns
+    -------
+    (ok, x, Newton iterations, updates)
+    """
+    ct, surf = qs.m.ct, qs.m.surf
+    its = updates = 0
+    for _ in range(contact["augmented_iterations"]):
+        on = ct.pair_pressure != 0.0
+        load = float(np.sum(ct.pair_area[on] * np.abs(ct.pair_pressure[on])))
+        left = float(np.sum(ct.pair_area[on] * np.abs(ct.pair_pressure[on]
+                                                      - surf.pair_lambda[on])))
+        if load == 0.0 or left <= contact["augmented_tolerance"] * contact["penalty"] * load:
+            break
+        surf.pair_lambda[:] = ct.pair_pressure
+        ok, x, n = qs.newton(x)
+        its += n
+        updates += 1
+        if not ok:
+            return False, x, its, updates
+    return True, x, its, updates
 
 
 def touch(x, ct, tools, hist, ftools, s, fpress, t, surf):

@@ -232,6 +232,15 @@ SCHEMA = Section({
                          "sinks into the stack by about 1/penalty of the touching "
                          "element's compression (history NAME.penetration, summary "
                          "contact_compliance).", "1", gt=0),
+        "augmented_iterations": Int(0, "Implicit integrator: Uzawa updates of an "
+                                    "augmented-Lagrangian pressure per load step (p = λ − "
+                                    "k g, λ ← p after each converged Newton) until the "
+                                    "penetration is below augmented_tolerance; 0: plain "
+                                    "penalty.", ge=0),
+        "augmented_tolerance": Float(1e-4, "Penetration the augmented updates may leave, "
+                                     "as a fraction of the touching elements' compression "
+                                     "under the same pressure (plain penalty: 1/penalty).",
+                                     "1", gt=0),
     }, "Penalty contact."),
     "damping": Float(0.0, "Mass-proportional damping α (quasi-static runs).", "1/s", ge=0),
     "energy_tolerance": Float(0.5, "Stop when the energy balance error exceeds this fraction "

@@ -219,7 +219,7 @@ def build_surfaces(tools, meshes, tool_origin, n_pairs):
                     np.concatenate(starts), np.concatenate(items),
                     np.zeros((n_pairs, 3)), np.full(n_pairs, np.inf),
                     -np.ones(n_pairs, np.int64), np.zeros(n_pairs), np.zeros(n_pairs),
-                    np.zeros(n_pairs))
+                    np.zeros(n_pairs), np.zeros(n_pairs))
 
 
 def tool_surfaces(tools, mesh, base_dir, tools_arr, n_pairs):
