@@ -44,7 +44,7 @@ from wcm_core.tolerance import ScaledTolerance, roundoff_floor
 from . import explicit as ex
 from .explicit_contact import tool_positions
 from .histories import boundary_forces, history_value, prescribed_values
-from .implicit_contact import contact_forces, tool_blocks, tool_residual, touch
+from .implicit_contact import augment, contact_forces, tool_blocks, tool_residual, touch
 from .linear_solver import FormingSolver, body_labels, body_rigid_modes
 from .stiffness import StiffnessPattern, element_stiffness
 
@@ -120,6 +120,7 @@ class QuasiStatic:
         self.t0, self.h = t, h
         self.x0 = m.x.copy()
         self.tt0 = m.ct.pair_traction.copy()
+        m.surf.pair_slip_start[:] = m.surf.pair_slip
         self.hg0 = (m.el.hg_amplitude.copy(), m.el.hg_force.copy())
         self.ehg0 = m.ehg.copy()
         self.fint0, self.fcon0 = m.fint.copy(), m.fcon.copy()
@@ -176,7 +177,7 @@ class QuasiStatic:
         """Put force-controlled tools that touch no node at x back onto the stack
         (:func:`wcm_forming.implicit_contact.touch`); True if one moved."""
         return touch(x, self.m.ct, self.m.tools_arr, self.m.hist, self.ftools, self.s,
-                     self.fpress, self.t0 + self.h)
+                     self.fpress, self.t0 + self.h, self.m.surf)
 
     def tool_residual(self):
         """(force of each force-controlled tool on the stack: contact + resin)·n − F(t + h),
@@ -207,7 +208,7 @@ class QuasiStatic:
                        ct.pair_penalty_end, self.tt0, tl.tool_normal, tl.tool_friction,
                        tl.tool_tau_max, tl.tool_stiffness_ratio, self.pos1,
                        self.pos1 - self.pos0, ct.pair_traction, ct.pair_pressure,
-                       ct.pair_force, m.fcon, self.kc, ct.pair_held)
+                       ct.pair_force, m.fcon, self.kc, ct.pair_held, m.surf)
         m.plies.implicit_forces(x, self.x0, self.h, m.fcon)     # sliding ply interfaces
         return m.fint - m.fcon - self.fload, nbad == 0
 
@@ -393,6 +394,11 @@ class QuasiStatic:
                 h = dt - tau
             self.begin(t + tau, h, fext)
             ok, x, its = self.newton(self.guess())
+            if ok and self.m.params["contact"]["augmented_iterations"]:
+                ok, x, its2, n_aug = augment(self, x, self.m.params["contact"])
+                its += its2
+                self.stats["augmented_updates"] = self.stats.get("augmented_updates",
+                                                                 0) + n_aug
             its_total += its
             if not ok:
                 self.restore_start()

@@ -17,6 +17,7 @@ from wcm_core.schema import Bool, Choice, Float, History, Int, Named, Region, Se
 from .contact import tool_plane, tool_region
 from .law_kernels import make_laws, material_of_elements
 from .ply_contact import PLIES
+from .tool_shapes import shape_problems
 
 
 def _forming_check(p, path):
@@ -40,6 +41,28 @@ def _tool_check(t, path):
                                "the tool touches)"))
     if t["normal"] is not None and np.linalg.norm(t["normal"]) == 0:
         problems.append((f"{path}.normal", "the normal must not be zero"))
+    return problems + _shape_check(t, path)
+
+
+_SHAPE_KEYS = {"plane": ("point",), "sphere": ("origin", "radius"),
+               "cylinder": ("origin", "axis", "radius"), "mesh": ("mesh",),
+               "die": ("origin", "axis", "radius", "edge_radius")}
+
+
+def _shape_check(t, path):
+    """The keys each tool kind needs, and those it does not use."""
+    kind = t["kind"]
+    problems = [(f"{path}.{k}", f"required for a kind = \"{kind}\" tool")
+                for k in _SHAPE_KEYS[kind] if k != "point" and t[k] is None]
+    used = set(_SHAPE_KEYS[kind]) | ({"origin"} if kind == "mesh" else set())
+    for k in ("point", "origin", "axis", "radius", "edge_radius", "mesh", "search_distance"):
+        if t[k] is not None and k not in used and not (k == "search_distance"
+                                                        and kind == "mesh"):
+            problems.append((f"{path}.{k}", f"not used by a kind = \"{kind}\" tool"))
+    if t["inside"] and kind not in ("sphere", "cylinder"):
+        problems.append((f"{path}.inside", "only for a sphere or cylinder"))
+    if t["axis"] is not None and np.linalg.norm(t["axis"]) == 0:
+        problems.append((f"{path}.axis", "the axis must not be zero"))
     return problems
 
 
@@ -74,13 +97,36 @@ MATERIAL = Section({
 
 TOOL = Section({
     "name": Str(doc="Name of the tool (history columns forming.NAME.*)."),
-    "kind": Choice(("plane",), "plane", "Tool shape: an analytic rigid plane."),
+    "kind": Choice(("plane", "sphere", "cylinder", "die", "mesh"), "plane", "Tool shape: "
+                   "an analytic plane (point, normal), sphere (origin = centre, radius), "
+                   "cylinder (origin on the axis, axis, radius), die opening (origin = "
+                   "centre of the opening on the die face, axis = face normal towards the "
+                   "stack, radius of the opening, edge_radius of its rounded edge) or a "
+                   "triangle surface mesh (mesh = file, normals pointing from the tool to "
+                   "the stack)."),
+    "origin": Vector(3, None, "Sphere centre, a point of the cylinder's axis, or the "
+                     "translation of a tool mesh, at t = 0.", "mm"),
+    "axis": Vector(3, None, "Axis direction of a cylinder; normal of a die's face, from "
+                   "the die towards the stack."),
+    "radius": Float(None, "Radius of a sphere, cylinder or die opening.", "mm", gt=0),
+    "edge_radius": Float(None, "Radius of the rounded edge of a die opening.", "mm", gt=0),
+    "inside": Bool(False, "The stack is inside the sphere or cylinder (a die cavity); "
+                   "false: outside (a punch)."),
+    "mesh": Str(None, "Surface mesh file of a kind = \"mesh\" tool (any format meshio "
+                "reads: .stl, .obj, .msh, .vtu, .inp; relative to the scene's folder)."),
+    "search_distance": Float(None, "Search band of a mesh tool: its closest point is exact "
+                             "within this distance of the surface, approximate up to about "
+                             "a grid cell (the mean edge length) beyond, and a node farther "
+                             "than that is out of contact (inside the tool: lost); default "
+                             "half the mean edge length.", "mm", gt=0),
     "side": Region(None, "Stack surface (face region) the tool touches."),
     "region": Region(None, "Same as side: the region whose nodes may touch the tool."),
     "point": Vector(3, None, "A point of the plane at t = 0; absent: touching the surface.",
                     "mm"),
     "normal": Vector(3, None, "Plane normal pointing from the tool into the stack; absent: "
-                     "opposite to the surface's outward normal."),
+                     "opposite to the surface's outward normal. Shaped tools: the press "
+                     "direction of a force-controlled tool and of the reported "
+                     "force_normal."),
     "velocity": History(3, None, "Prescribed tool velocity.", "mm/s"),
     "displacement": History(3, None, "Prescribed tool displacement from its t = 0 position.",
                             "mm"),
@@ -194,7 +240,19 @@ SCHEMA = Section({
     }, "Hourglass control of the one-point element."),
     "contact": Section({
         "penalty": Float(10.0, "Penalty factor: contact stiffness per area = penalty × "
-                         "tangent / element length of the touching element.", "1", gt=0),
+                         "tangent / element length of the touching element, so a tool "
+                         "sinks into the stack by about 1/penalty of the touching "
+                         "element's compression (history NAME.penetration, summary "
+                         "contact_compliance).", "1", gt=0),
+        "augmented_iterations": Int(0, "Implicit integrator: Uzawa updates of an "
+                                    "augmented-Lagrangian pressure per load step (p = λ − "
+                                    "k g, λ ← p after each converged Newton) until the "
+                                    "penetration is below augmented_tolerance; 0: plain "
+                                    "penalty.", ge=0),
+        "augmented_tolerance": Float(1e-4, "Penetration the augmented updates may leave, "
+                                     "as a fraction of the touching elements' compression "
+                                     "under the same pressure (plain penalty: 1/penalty).",
+                                     "1", gt=0),
     }, "Penalty contact."),
     "plies": PLIES,
     "damping": Float(0.0, "Mass-proportional damping α (quasi-static runs).", "1/s", ge=0),
@@ -210,8 +268,9 @@ SCHEMA = Section({
    check=_forming_check)
 
 
-def scene_problems(materials, tools, boundary, mesh):
-    """Mesh-dependent checks of the forming input: ``[(key, message)]``."""
+def scene_problems(materials, tools, boundary, mesh, base_dir=None):
+    """Mesh-dependent checks of the forming input: ``[(key, message)]`` (``base_dir``:
+    the scene's folder, for tool mesh files)."""
     problems = []
     try:
         make_laws(materials)
@@ -227,6 +286,7 @@ def scene_problems(materials, tools, boundary, mesh):
                                           f"element {e[0]}); give a material with "
                                           f"region = \"all\" or cover every element"))
     size = np.ptp(mesh.points, axis=0).max()
+    problems += shape_problems(tools, mesh, base_dir, size)[0]
     for i, tool in enumerate(tools):
         path = f"tools[{i}]"
         region = tool_region(tool)
@@ -236,6 +296,8 @@ def scene_problems(materials, tools, boundary, mesh):
             problems.append((f"{path}.side", f"region '{region}' has no boundary faces "
                                              "for the tool to touch"))
             continue
+        if tool["kind"] != "plane":
+            continue        # shape_problems
         if tool["normal"] is None:
             q = mesh.points[mesh.region_faces(region)]
             mean = np.cross(q[:, 2] - q[:, 0], q[:, 3] - q[:, 1]).sum(axis=0)
