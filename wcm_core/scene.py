@@ -143,7 +143,7 @@ PROBE = Section({
     "point": Vector(3, None, "Sample point.", "mm"),
     "line": Vector(2, None, "Line [[x0, y0, z0], [x1, y1, z1]] sampled at n points.", "mm",
                    item=Vector(3)),
-    "n": Int(2, "Samples along the line (ends included).", ge=1),
+    "n": Int(2, "Samples along the line (ends included).", ge=1, le=100_000),
     "fields": Vector(None, doc="Registry fields to sample (nodal fields are interpolated, "
                      "element fields taken from the containing element).", item=Str()),
     "times": Vector(None, [], "Output times; empty: every coupling step.", "s",

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 
 from .errors import SizeError
 
@@ -64,7 +65,9 @@ def memory_bytes(nodes, elements):
 
 def _steps(scene):
     t = scene["time"]
-    return math.ceil(t["end"] / t["step"] - 1e-9)
+    ratio = t["end"] / t["step"]
+    # a subnormal step overflows the ratio: as many steps as no limit allows
+    return math.ceil(ratio - 1e-9) if math.isfinite(ratio) else sys.maxsize
 
 
 def _mib(b):

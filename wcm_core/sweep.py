@@ -22,9 +22,8 @@ import os
 import re
 import time
 
-import tomllib
-
 from .errors import SceneError
+from .scene import tomllib  # tomllib, or tomli before Python 3.11
 
 _INDEX = re.compile(r"^([A-Za-z_][\w-]*)((?:\[\d+\])*)$")
 
