@@ -303,6 +303,19 @@ class TwoWayCoupling(CouplingScheme):
             x = np.asarray(self.registry.read("coordinates"))
         return nodal_fluid_force(x, self.mesh.cells, p, self.loaded_faces())
 
+    def film_shear_force(self):
+        """The tangential load (n, 3) of a resin film's wall shear on the stack surface
+        (field ``film_shear_force`` of the flow, N), or None in a scene without a film.
+
+        τ = −(h/2)∇_s p + μU_t/h of the film at its last published state (docs/flow.md,
+        "Superficial resin film"); the schemes add it to the fluid force they send back.
+        """
+        reg = self.registry
+        if not reg.has("film_shear_force"):
+            return None
+        f = reg.get("film_shear_force")
+        return None if f is None else np.asarray(f, dtype=float)
+
     def tool_fluid_forces(self, x, p):
         """(n_tools, 3): −∮ p n da over the faces each tool presses on (n outward)."""
         return np.array([-face_pressure_force(np.asarray(x), faces, np.asarray(p)).sum(axis=0)

@@ -246,6 +246,9 @@ class MonolithicCoupling(TwoWayCoupling):
         sk.begin_coupled_step(t, dt)
         # the wetted tool faces of the step start carry the resin's load through the step
         self.loaded = self.loaded_faces()
+        # a resin film's shear load, lagged: that of the step start through the step
+        # (docs/flow.md "Superficial resin film", shear load)
+        self.shear = self.film_shear_force()
         self.pressed = list(self.contact_faces().values())
         self.normals = sk.tool_normals() if self.force_tools else None
         x = sk.initial_guess()
@@ -319,6 +322,8 @@ class MonolithicCoupling(TwoWayCoupling):
         p = np.where(fixed, p_fix, p)
         fp = G @ p
         r_u = np.asarray(r_u).ravel() - fp
+        if getattr(self, "shear", None) is not None:
+            r_u = r_u - self.shear.ravel()
         r_T, W = self._tool_terms(x, p)
         Ap = A @ p
         r_p = np.where(fixed, 0.0, Ap + s - b)
@@ -470,10 +475,12 @@ class MonolithicCoupling(TwoWayCoupling):
         k = len(self.last_residuals) - 1
         self.atol_force.note(cur["scales"][0])
         self.atol_flow.note(cur["scales"][1])
+        f = cur["fp"].reshape(-1, 3)
+        if getattr(self, "shear", None) is not None:
+            f = f + self.shear
         self.skeleton.accept_coupled_step(
-            t, dt, x, cur["fp"].reshape(-1, 3), k,
-            float(np.linalg.norm(cur["r_u"][cur["free"]])))
-        reg.publish("external_force", cur["fp"].reshape(-1, 3), "coupling")
+            t, dt, x, f, k, float(np.linalg.norm(cur["r_u"][cur["free"]])))
+        reg.publish("external_force", f, "coupling")
         self.flow.advance(t, dt)
         pf = np.asarray(reg.read("pressure"))
         p = cur["p"]

@@ -211,6 +211,7 @@ class StrongCoupling(TwoWayCoupling):
         r0 = None
         u_prev = None
         history = []
+        shear = self.film_shear_force()   # a film's shear load: of the latest flow iterate
         for k in range(1, sub["max"] + 1):
             if k > 1:
                 self.skeleton.restore(states[0])
@@ -218,7 +219,8 @@ class StrongCoupling(TwoWayCoupling):
             # on the geometry of the latest iterate (the step start for the first): at
             # convergence the force acts on the step-end geometry, as in the monolithic
             # scheme (on the step start it left an O(Δx) splitting error)
-            reg.publish("external_force", self.fluid_force(p, x_iter), "coupling")
+            f = self.fluid_force(p, x_iter)
+            reg.publish("external_force", f if shear is None else f + shear, "coupling")
             if sub["fixed_stress"] is not None:
                 self._publish_fixed_stress(p, sub["fixed_stress"])
             if self.params["pressure_stabilisation"] > 0:
@@ -233,6 +235,7 @@ class StrongCoupling(TwoWayCoupling):
                 history.append((math.inf, math.inf))
                 return False, k, history, f"a submodel failed on iterate {k}: {exc}"
             pt = np.array(reg.read("pressure"))
+            shear = self.film_shear_force()   # (the restore above republishes the start's)
             res = pt - p
             r_abs = float(np.linalg.norm(res)) / math.sqrt(n)
             atol = self.atol(float(np.linalg.norm(pt)) / math.sqrt(n))

@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from wcm_core.errors import SceneError
-from wcm_core.schema import Float, History, Region, Section, SectionList, Str, Vector
+from wcm_core.schema import Bool, Float, History, Region, Section, SectionList, Str, Vector
 
 from .assembly import Assembled
 from .film import FilmOperator
@@ -62,6 +62,9 @@ SCHEMA = Section({
     "min_thickness": Float(5e-3, "Film thickness where the stack touches the tool (the "
                            "resin passes through the surface roughness).", "mm", gt=0),
     "pools": SectionList(POOL, "Resin pools laid on the surface at t = 0."),
+    "shear_load": Bool(True, "The film's wall shear loads the stack surface tangentially "
+                       "(field film_shear_force, added to the skeleton's load by the strong "
+                       "and monolithic schemes); false: film_shear is an output only."),
 }, "Superficial resin film between tool and stack (Reynolds lubrication), coupled to the "
    "Darcy flow in pressure. Present: the film runs.", check=_film_check, optional=True)
 
@@ -193,13 +196,22 @@ class FilmModel:
 
     # -- outputs -----------------------------------------------------------------------
     def shear(self, x, p, t, fill, v_stack=None):
-        """Wall shear stress (n, 3) of the film on the stack surface (MPa), output only.
+        """Wall shear stress (n, 3) of the film on the stack surface (MPa).
 
         Lubrication flow between the stack (at rest in its own frame) and the tool sliding
         at U relative to it: u(ζ) = ∇p (ζ² − ζh)/(2μ) + U ζ/h, so on the stack
         τ = μ ∂u/∂ζ(0) = −(h/2) ∇_s p + μ U_t/h, U_t the tangential part of
         (tool − stack) velocity. Per quad at its centre, averaged to the nodes by area,
         weighted by the nodes' fill factor (a dry film carries no shear).
+        """
+        return self.shear_and_force(x, p, t, fill, v_stack)[0]
+
+    def shear_and_force(self, x, p, t, fill, v_stack=None):
+        """The nodal shear τ_a (n, 3) of :meth:`shear` (MPa) and the nodal tangential
+        load it puts on the stack, F_a = τ_a A_a (n, 3) (N), A_a the nodal area.
+
+        Σ_a F_a = Σ_a τ_a A_a is ∫ τ da of the nodal field; F_a is the consistent load of
+        the quads' constant τ, ∫ N_a τ da = Σ_quads τ_q area_q/4, times the node's fill.
         """
         op = self.op
         x = np.asarray(x)
@@ -218,9 +230,11 @@ class FilmModel:
         w = np.zeros(self.mesh.n_nodes)
         np.add.at(out, op.quads.ravel(), np.repeat(tau * area[:, None] / 4, 4, axis=0))
         np.add.at(w, op.quads.ravel(), np.repeat(area / 4, 4))
+        fill = np.asarray(fill)[:, None]
+        force = out * fill if self.params.get("shear_load", True) else np.zeros_like(out)
         on = w > 0
         out[on] /= w[on, None]
-        return out * np.asarray(fill)[:, None]
+        return out * fill, force
 
     def diagnostics(self, x, p, fill):
         """History columns ``film.*``: resin in the film, wetted area, force, peak."""

@@ -110,8 +110,10 @@ class FlowSubmodel(Submodel):
             registry.declare("film_thickness", "node", (), "mm", self.section,
                              "Thickness of the superficial resin film (0 off the film)")
             registry.declare("film_shear", "node", (3,), "MPa", self.section,
-                             "Wall shear of the film on the stack, −(h/2)∇p + μU/h "
-                             "(output only, not a forming load)")
+                             "Wall shear of the film on the stack, −(h/2)∇p + μU/h")
+            registry.declare("film_shear_force", "node", (3,), "N", self.section,
+                             "Tangential load of the film's shear on the stack nodes, "
+                             "τ_a A_a (the coupling adds it to the skeleton's load)")
 
     def setup(self, registry, mesh):
         super().setup(registry, mesh)
@@ -466,8 +468,10 @@ class FlowSubmodel(Submodel):
         if self.film is not None:
             r.publish("film_thickness", self.film.h.copy(), sec)
             v = r.get("velocity") if r.has("velocity") else None
-            r.publish("film_shear", self.film.shear(geo["x"], self.p, self.t,
-                                                    self.resin.fill_factor(), v), sec)
+            tau, force = self.film.shear_and_force(geo["x"], self.p, self.t,
+                                                   self.resin.fill_factor(), v)
+            r.publish("film_shear", tau, sec)
+            r.publish("film_shear_force", force, sec)
 
     def diagnostics(self):
         resin = self.resin
