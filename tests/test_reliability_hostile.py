@@ -4,6 +4,7 @@ of the core's keys are read or refused with a SceneError, never another exceptio
 import os
 import tempfile
 
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -118,3 +119,13 @@ def test_any_sweep_set_parsed_or_refused(spec):
             set_key({"tools": [{}]}, key, v)
         except SceneError as exc:
             assert exc.keys == [key]
+
+
+def test_a_pickle_whose_error_message_wraps_is_refused_in_one_line(tmp_path):
+    from wcm_core.run_control import _read_checkpoint
+
+    f = tmp_path / "c.pkl"
+    f.write_bytes(b"P0\n.")          # pickle's persistent-id error message has a newline
+    with pytest.raises(SceneError) as info:
+        _read_checkpoint(str(f))
+    assert "\n" not in str(info.value) and str(f) in str(info.value)

@@ -170,8 +170,9 @@ def _read_checkpoint(path):
         raise SceneError([("", f"checkpoint '{path}' cannot be read: "
                                f"{exc.strerror or exc}")]) from None
     except Exception as exc:   # noqa: BLE001  (unpickling garbage raises anything)
+        why = " ".join(str(exc).split())[:80]       # one line: pickle's messages wrap
         raise SceneError([("", f"checkpoint '{path}' cannot be read: not a wcm checkpoint "
-                               f"({type(exc).__name__}: {str(exc)[:80]})")]) from None
+                               f"({type(exc).__name__}: {why})")]) from None
     if not isinstance(state, dict) or any(k not in state for k in _REQUIRED):
         raise SceneError([("", f"checkpoint '{path}' cannot be read: not a wcm checkpoint "
                                f"(a pickle of something else)")])
