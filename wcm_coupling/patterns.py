@@ -23,11 +23,12 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from wcm_core import sparse_fast
+
 
 def _csr(data, indices, indptr, shape):
     """A CSR matrix on trusted, canonical index arrays without scipy's format checks."""
-    m = sp.csr_matrix(shape, dtype=float)
-    m.data, m.indices, m.indptr = data, indices, indptr
+    m = sparse_fast.csr(data, indices, indptr, shape)
     m.has_canonical_format = True
     return m
 
@@ -142,8 +143,7 @@ class BlockPattern:
 
     def matrix(self, data):
         """CSC matrix with this pattern and ``data``."""
-        m = sp.csc_matrix((self.n, self.n), dtype=float)
-        m.data, m.indices, m.indptr = data, self.indices, self.indptr
+        m = sparse_fast.csc(data, self.indices, self.indptr, (self.n, self.n))
         m.has_canonical_format = True
         return m
 

@@ -19,9 +19,8 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-import scipy.sparse as sp
 
-from wcm_core import hexgeom, threads
+from wcm_core import hexgeom, sparse_fast, threads
 from wcm_core.errors import RunError
 
 _DN = np.ascontiguousarray(hexgeom.shape_gradients(hexgeom.GAUSS2))   # (8 qp, 8 nodes, 3)
@@ -209,7 +208,7 @@ class DarcyPattern:
 
     def matrix(self, data):
         """CSR matrix with this pattern and ``data``."""
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        return sparse_fast.csr(data, self.indices, self.indptr, (self.n, self.n))
 
     def assemble(self, x, kmu, phi, rho_g=None):
         """Assemble on the current coordinates ``x``.

@@ -29,9 +29,8 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-import scipy.sparse as sp
 
-from wcm_core import hexgeom, threads
+from wcm_core import hexgeom, sparse_fast, threads
 
 from .assembly import element_coordinates, gauss_point_gradients
 
@@ -127,6 +126,7 @@ class GeometryJacobian:
         cols = np.broadcast_to(3 * self.cells[:, None, :, None]
                                + np.arange(3)[None, None, None, :], (m, 8, 8, 3)).ravel()
         # the CSR pattern once; each element entry's slot in its data array
+        self._csr_index = None
         keys, self._slot = np.unique(rows * (3 * self.n) + cols, return_inverse=True)
         self._slot = self._slot.ravel()
         self._indices = (keys % (3 * self.n)).astype(np.int64)
@@ -167,7 +167,10 @@ class GeometryJacobian:
                                  np.ascontiguousarray(kmu, float),
                                  np.ascontiguousarray(dkmu_dv, float), tau, rg, wet, _DN, out)
         data = np.bincount(self._slot, out.ravel(), minlength=len(self._indices))
-        return sp.csr_matrix((data, self._indices, self._indptr), shape=(self.n, 3 * self.n))
+        if self._csr_index is None:     # scipy's index dtype, once
+            self._csr_index = (sparse_fast.index_array(self._indices),
+                               sparse_fast.index_array(self._indptr))
+        return sparse_fast.csr(data, *self._csr_index, (self.n, 3 * self.n))
 
 
 __all__ = ["GeometryJacobian"]

@@ -25,6 +25,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from wcm_core import sparse_fast
 from wcm_core.errors import RunError
 from wcm_core.linalg import RebuildRule, smoothed_aggregation, swap_fine_matrix
 from wcm_core.schema import Choice, Float, Int, Section
@@ -137,7 +138,7 @@ class DirectSolver:
             c = self._block = (free.copy(), A.indptr.copy(), A.indices.copy(), idx,
                                M.data.astype(np.int64) - 1, M.indices, M.indptr)
         idx, pos, indices, indptr = c[3], c[4], c[5], c[6]
-        Aff = sp.csc_matrix((A.data[pos], indices, indptr), shape=(len(idx), len(idx)))
+        Aff = sparse_fast.csc(A.data[pos], indices, indptr, (len(idx), len(idx)))
         return idx, Aff
 
     def solve(self, A, b, x0=None, free=None):

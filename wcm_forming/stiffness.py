@@ -18,8 +18,9 @@ compression moduli differ) the central difference averages both branches.
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
 from numba import njit, prange
+
+from wcm_core import sparse_fast
 
 from .element import deformation_measures, material_point
 
@@ -156,4 +157,7 @@ class StiffnessPattern:
         return np.bincount(self.inverse, weights=ke.ravel(), minlength=self.nnz)
 
     def matrix(self, data):
-        return sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n))
+        if getattr(self, "_csr_index", None) is None:   # scipy's index dtype, once
+            self._csr_index = (sparse_fast.index_array(self.indices),
+                               sparse_fast.index_array(self.indptr))
+        return sparse_fast.csr(data, *self._csr_index, (self.n, self.n))
