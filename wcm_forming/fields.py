@@ -59,19 +59,11 @@ def publish_fields(model):
     element state, contact state, ``model.volume_rate``, element volumes
     ``model.vol_e``)."""
     reg, s, mesh = model.registry, model.section, model.mesh
-    F = np.einsum("mai,maj->mij", model.x[mesh.cells], model.bbar)
-    fr = mesh.frames
-    a = np.einsum("mij,mj->mi", F, fr[:, 0])
-    b = np.einsum("mij,mj->mi", F, fr[:, 1])
-    J = np.linalg.det(F)
-    cof = J[:, None, None] * np.linalg.inv(F).transpose(0, 2, 1)
-    nvec = np.einsum("mij,mj->mi", cof, fr[:, 2])
-    la, lb = np.linalg.norm(a, axis=1), np.linalg.norm(b, axis=1)
-    lam3 = J / np.linalg.norm(nvec, axis=1)
-    an = a / la[:, None]
-    nn = nvec / np.linalg.norm(nvec, axis=1)[:, None]
-    frame = np.stack([an, np.cross(nn, an), nn], axis=1)
-    cosg = np.einsum("mi,mi->m", a, b) / (la * lb)
+    m = len(mesh.cells)
+    frame, meas = np.empty((m, 3, 3)), np.empty((4, m))
+    frame_measures(model.x, mesh.cells, model.bbar, mesh.frames, frame, meas)
+    la, lb, lam3, cosg = meas
+    an = frame[:, 0]
     reg.publish("coordinates", model.x.copy(), s)
     reg.publish("displacement", model.x - model.X, s)
     reg.publish("velocity", model.vhalf.copy(), s)
@@ -98,6 +90,56 @@ def publish_fields(model):
     np.add.at(shear, ct.pair_node, tt)
     reg.publish("contact_pressure", pres, s)
     reg.publish("contact_shear", shear, s)
+
+
+@njit(cache=True)
+def frame_measures(x, cells, bbar, frames, frame, meas):
+    """Per element, from F = Σ_a x_a ⊗ b̄_a: the current frame (rows F a0/|F a0|, n × a,
+    n = cof(F) n0/|cof(F) n0|) into ``frame`` (m, 3, 3) and |F a0|, |F b0|, λ3 =
+    det F/|cof(F) n0|, cos angle(F a0, F b0) into the rows of ``meas`` (4, m)."""
+    F = np.empty((3, 3))
+    for e in range(cells.shape[0]):
+        F[:] = 0.0
+        for a in range(8):
+            n = cells[e, a]
+            for i in range(3):
+                for j in range(3):
+                    F[i, j] += x[n, i] * bbar[e, a, j]
+        av = np.zeros(3)
+        bv = np.zeros(3)
+        for i in range(3):
+            for j in range(3):
+                av[i] += F[i, j] * frames[e, 0, j]
+                bv[i] += F[i, j] * frames[e, 1, j]
+        # cofactor matrix cof(F) = det F · F⁻ᵀ
+        c00 = F[1, 1] * F[2, 2] - F[1, 2] * F[2, 1]
+        c01 = F[1, 2] * F[2, 0] - F[1, 0] * F[2, 2]
+        c02 = F[1, 0] * F[2, 1] - F[1, 1] * F[2, 0]
+        c10 = F[0, 2] * F[2, 1] - F[0, 1] * F[2, 2]
+        c11 = F[0, 0] * F[2, 2] - F[0, 2] * F[2, 0]
+        c12 = F[0, 1] * F[2, 0] - F[0, 0] * F[2, 1]
+        c20 = F[0, 1] * F[1, 2] - F[0, 2] * F[1, 1]
+        c21 = F[0, 2] * F[1, 0] - F[0, 0] * F[1, 2]
+        c22 = F[0, 0] * F[1, 1] - F[0, 1] * F[1, 0]
+        det = F[0, 0] * c00 + F[0, 1] * c01 + F[0, 2] * c02
+        n0, n1, n2 = frames[e, 2, 0], frames[e, 2, 1], frames[e, 2, 2]
+        w0 = c00 * n0 + c01 * n1 + c02 * n2
+        w1 = c10 * n0 + c11 * n1 + c12 * n2
+        w2 = c20 * n0 + c21 * n1 + c22 * n2
+        la = np.sqrt(av[0] * av[0] + av[1] * av[1] + av[2] * av[2])
+        lb = np.sqrt(bv[0] * bv[0] + bv[1] * bv[1] + bv[2] * bv[2])
+        lw = np.sqrt(w0 * w0 + w1 * w1 + w2 * w2)
+        a0, a1, a2 = av[0] / la, av[1] / la, av[2] / la
+        m0, m1, m2 = w0 / lw, w1 / lw, w2 / lw
+        frame[e, 0, 0], frame[e, 0, 1], frame[e, 0, 2] = a0, a1, a2
+        frame[e, 1, 0] = m1 * a2 - m2 * a1
+        frame[e, 1, 1] = m2 * a0 - m0 * a2
+        frame[e, 1, 2] = m0 * a1 - m1 * a0
+        frame[e, 2, 0], frame[e, 2, 1], frame[e, 2, 2] = m0, m1, m2
+        meas[0, e] = la
+        meas[1, e] = lb
+        meas[2, e] = det / lw
+        meas[3, e] = (av[0] * bv[0] + av[1] * bv[1] + av[2] * bv[2]) / (la * lb)
 
 
 #: shape functions and their ξ-derivatives at the 2×2×2 Gauss points (weights 1)
