@@ -340,7 +340,11 @@ class Simulation(RunControl):
     def _check_finite(self, t):
         for spec in self.registry.specs():
             v = self.registry.get(spec.name)
-            if v is not None and v.dtype.kind == "f" and not np.all(np.isfinite(v)):
+            # one sum per field: finite unless an entry is inf/nan (or the sum overflows,
+            # then the entries are checked)
+            if v is None or v.dtype.kind != "f" or math.isfinite(v.sum()):
+                continue
+            if not np.all(np.isfinite(v)):
                 bad = int(np.count_nonzero(~np.isfinite(v)))
                 raise RunError(f"field '{spec.name}' of '{spec.owner}' has {bad} non-finite "
                                f"value(s) at t = {t:g} s", {"field": spec.name,

@@ -83,6 +83,10 @@ class FieldRegistry:
         self.n_elements = int(n_elements)
         self._specs: dict[str, FieldSpec] = {}
         self._values: dict[str, np.ndarray] = {}
+        # read-only views of _values and expected shapes per name, made once per publish
+        # / declaration rather than at every read (a monolithic step reads ~80 times)
+        self._views: dict[str, np.ndarray] = {}
+        self._shapes: dict[str, tuple] = {}
         self._required: dict[str, list[str]] = {}
 
     # -- declarations -------------------------------------------------------------
@@ -110,6 +114,7 @@ class FieldRegistry:
             if old != spec:
                 raise RegistryError(f"field '{name}' re-declared by '{owner}' with another spec")
         self._specs[name] = spec
+        self._shapes[name] = spec.expected_shape(self.n_nodes, self.n_elements)
         return spec
 
     def require(self, name, by):
@@ -145,27 +150,27 @@ class FieldRegistry:
 
     def _store(self, spec, value):
         arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
-        want = spec.expected_shape(self.n_nodes, self.n_elements)
+        want = self._shapes[spec.name]
         if arr.shape != want:
             raise RegistryError(
                 f"field '{spec.name}' ({spec.location}) must have shape {want}, got {arr.shape}"
             )
         self._values[spec.name] = arr
+        view = arr.view()
+        view.flags.writeable = False
+        self._views[spec.name] = view
 
     def read(self, name):
         """Current value of ``name`` as a read-only view."""
-        spec = self.spec(name)
-        if name not in self._values:
+        view = self._views.get(name)
+        if view is None:
+            spec = self.spec(name)
             raise RegistryError(f"field '{name}' (owner '{spec.owner}') has not been published yet")
-        view = self._values[name].view()
-        view.flags.writeable = False
         return view
 
     def get(self, name, default=None):
         """Value of ``name`` if it is declared and published, else ``default``."""
-        if name in self._values:
-            return self.read(name)
-        return default
+        return self._views.get(name, default)
 
     def has(self, name):
         """True when ``name`` is declared (whether or not it has a value yet)."""
@@ -191,7 +196,10 @@ class FieldRegistry:
         return {k: np.array(v, copy=True) for k, v in self._values.items()}
 
     def restore(self, state):
-        self._values.update({k: np.array(v, copy=True) for k, v in state.items()})
+        for k, v in state.items():
+            arr = self._values[k] = np.array(v, copy=True)
+            view = self._views[k] = arr.view()
+            view.flags.writeable = False
 
     def __contains__(self, name):
         return name in self._values

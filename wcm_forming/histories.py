@@ -121,13 +121,10 @@ def prescribed_values(bc, hist, X, t, dofs):
     """Positions at t of the prescribed components of :class:`~wcm_forming.state.Boundary`
     ``bc`` (reference positions X plus their motion), as values of the flat dofs
     ``dofs`` (3·node + component, sorted, unique)."""
-    val = np.empty(len(bc.presc_node))
-    for j in range(len(bc.presc_node)):
-        n, i = bc.presc_node[j], bc.presc_comp[j]
-        v = X[n, i]
-        if bc.presc_history[j] >= 0:
-            v += motion(bc.presc_history[j], bc.presc_kind[j], *hist, t)[0][i]
-        val[j] = v
+    val = X[bc.presc_node, bc.presc_comp]     # a copy (fancy indexing)
+    for j in np.flatnonzero(np.asarray(bc.presc_history) >= 0):    # the moving ones
+        i = bc.presc_comp[j]
+        val[j] += motion(bc.presc_history[j], bc.presc_kind[j], *hist, t)[0][i]
     out = np.empty(3 * len(X))
     out[3 * bc.presc_node + bc.presc_comp] = val
     return out[dofs]
