@@ -98,4 +98,12 @@ def roundoff_floor(matrix, x_scale, n):
     return ROUNDOFF_FACTOR * EPS * peak * float(x_scale) * math.sqrt(max(n, 1))
 
 
-__all__ = ["ATOL_FACTOR", "ROUNDOFF_FACTOR", "ScaledTolerance", "roundoff_floor"]
+__all__ = ["ATOL_FACTOR", "ROUNDOFF_FACTOR", "ScaledTolerance", "norm2", "roundoff_floor"]
+
+
+def norm2(v):
+    """Euclidean norm of all entries of the float array ``v``: the value of
+    ``numpy.linalg.norm(v)`` (same ravel, dot and square root, so bitwise equal) without
+    its argument handling, for the residual tests a Newton step makes a dozen times."""
+    v = v.ravel(order="K")
+    return math.sqrt(v.dot(v))

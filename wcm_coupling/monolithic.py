@@ -49,11 +49,12 @@ import math
 import numpy as np
 import scipy.sparse as sp
 
+from wcm_core import sparse_fast
 from wcm_core.errors import RunError, SceneError
 from wcm_core.linalg import rigid_modes, static_pivot_solve
 from wcm_core.plugins import coupling_schemes
 from wcm_core.schema import Bool, Choice, Float, Int, Regions, Section
-from wcm_core.tolerance import EPS, ROUNDOFF_FACTOR, ScaledTolerance, roundoff_floor
+from wcm_core.tolerance import EPS, ROUNDOFF_FACTOR, ScaledTolerance, norm2, roundoff_floor
 
 from .base import TIME_SCHEME, TwoWayCoupling
 from .block_solve import BlockSolver
@@ -323,16 +324,17 @@ class MonolithicCoupling(TwoWayCoupling):
         Ap = A @ p
         r_p = np.where(fixed, 0.0, Ap + s - b)
         free = sk.free_dofs
-        su = sk.reference_force(r_u.reshape(-1, 3)) + float(np.linalg.norm(fp))
-        sp_ = (float(np.linalg.norm(Ap[~fixed])) + float(np.linalg.norm(s[~fixed]))
-               + float(np.linalg.norm(b[~fixed])))
-        ru = math.hypot(float(np.linalg.norm(r_u[free])), float(np.linalg.norm(r_T)))
+        su = sk.reference_force(r_u.reshape(-1, 3)) + norm2(fp)
+        nf = ~fixed
+        sp_ = norm2(Ap[nf]) + norm2(s[nf]) + norm2(b[nf])
+        ru = math.hypot(norm2(r_u[free]), norm2(r_T))
         # (a state at rest has zero scales: its residual is zero too, and converged)
         fl = self.floors or (0.0, 0.0)
         tu = max(prm["rtol"] * su + self.atol_force(su, fl[0]), 1e-300)
         tp = max(prm["rtol"] * sp_ + self.atol_flow(sp_, fl[1]), 1e-300)
         eu = ru / tu
-        ep = float(np.linalg.norm(r_p[~fixed])) / tp
+        rp = norm2(r_p[nf])
+        ep = rp / tp
         # the volume-source derivative D is built only for a correction, not for line-search
         # trials or the converged iterate
         phi = np.asarray(self.registry.read("fiber_volume_content"), dtype=float)
@@ -340,10 +342,10 @@ class MonolithicCoupling(TwoWayCoupling):
         return {"r_u": r_u, "r_p": r_p, "G": G, "elem": elem, "phi": phi, "A": A,
                 "fixed": fixed, "free": free, "p": p, "fp": fp, "eu": eu, "ep": ep,
                 "merit": math.hypot(eu, ep), "r_T": r_T, "W": W,
-                "norms": (ru, float(np.linalg.norm(r_p[~fixed]))),
+                "norms": (ru, rp),
                 "tols": (tu, tp), "scales": (su, sp_),
                 "rel": (ru / max(su, 1e-300),
-                        float(np.linalg.norm(r_p[~fixed])) / max(sp_, 1e-300))}
+                        rp / max(sp_, 1e-300))}
 
     def _set_floors(self, Kff, App, x, p, dt):
         """Round-off levels of both residuals: positions and pressure to ε, the pore
@@ -362,8 +364,11 @@ class MonolithicCoupling(TwoWayCoupling):
         D = source_jacobian(x, self.mesh.cells, cur["phi"],
                             pore=self.flow.source_is_pore_volume,
                             element_integrals=cur["elem"])
-        Gt = D / (dt if self.params["time_scheme"] == "backward-euler"
-                  else self.flow.source_step(dt))      # BDF2: α D/Δt
+        # D/Δt (BDF2: α D/Δt) as scipy's division computes it (data times 1/h), on D's
+        # own pattern
+        h = dt if self.params["time_scheme"] == "backward-euler" else self.flow.source_step(dt)
+        Gt = sparse_fast.csr(D.data * (1 / h), D.indices, D.indptr, D.shape)
+        Gt.has_canonical_format = D.has_canonical_format
         if prm["geometry_jacobian"]:    # ∂(A p − b)/∂x on the iterate's geometry
             Gt = Gt + self.flow.geometry_jacobian(t, dt, cur["p"])
         nt = len(cur["r_T"])
@@ -472,7 +477,7 @@ class MonolithicCoupling(TwoWayCoupling):
         self.atol_flow.note(cur["scales"][1])
         self.skeleton.accept_coupled_step(
             t, dt, x, cur["fp"].reshape(-1, 3), k,
-            float(np.linalg.norm(cur["r_u"][cur["free"]])))
+            float(norm2(cur["r_u"][cur["free"]])))
         reg.publish("external_force", cur["fp"].reshape(-1, 3), "coupling")
         self.flow.advance(t, dt)
         pf = np.asarray(reg.read("pressure"))

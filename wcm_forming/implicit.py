@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from wcm_core.errors import RunError
-from wcm_core.tolerance import ScaledTolerance, roundoff_floor
+from wcm_core.tolerance import ScaledTolerance, norm2, roundoff_floor
 
 from . import explicit as ex
 from .explicit_contact import tool_positions
@@ -230,9 +230,9 @@ class QuasiStatic:
     def reference_force(self, r):
         """Force scale of the convergence test: |f_int| + |f_con| + |f_load| + |reaction|."""
         m = self.m
-        return (float(np.linalg.norm(m.fint)) + float(np.linalg.norm(m.fcon))
-                + float(np.linalg.norm(self.fload))
-                + float(np.linalg.norm(r.ravel()[~self.free])))
+        return (float(norm2(m.fint)) + float(norm2(m.fcon))
+                + float(norm2(self.fload))
+                + float(norm2(r.ravel()[~self.free])))
 
     def _set_floor(self, K, x):
         """The residual's round-off level from the tangent K at x (kept for the next tests,
