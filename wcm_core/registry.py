@@ -83,8 +83,8 @@ class FieldRegistry:
         self.n_elements = int(n_elements)
         self._specs: dict[str, FieldSpec] = {}
         self._values: dict[str, np.ndarray] = {}
-        # read-only views of _values and expected shapes per name, made once per publish
-        # / declaration rather than at every read (a monolithic step reads ~80 times)
+        # read-only views of _values (made at the first read after a publish, not at
+        # every read: a monolithic step reads ~80 times) and expected shapes per name
         self._views: dict[str, np.ndarray] = {}
         self._shapes: dict[str, tuple] = {}
         self._required: dict[str, list[str]] = {}
@@ -156,21 +156,27 @@ class FieldRegistry:
                 f"field '{spec.name}' ({spec.location}) must have shape {want}, got {arr.shape}"
             )
         self._values[spec.name] = arr
-        view = arr.view()
-        view.flags.writeable = False
-        self._views[spec.name] = view
+        self._views.pop(spec.name, None)
 
     def read(self, name):
         """Current value of ``name`` as a read-only view."""
         view = self._views.get(name)
         if view is None:
-            spec = self.spec(name)
-            raise RegistryError(f"field '{name}' (owner '{spec.owner}') has not been published yet")
+            arr = self._values.get(name)
+            if arr is None:
+                spec = self.spec(name)
+                raise RegistryError(
+                    f"field '{name}' (owner '{spec.owner}') has not been published yet")
+            view = self._views[name] = arr.view()
+            view.flags.writeable = False
         return view
 
     def get(self, name, default=None):
         """Value of ``name`` if it is declared and published, else ``default``."""
-        return self._views.get(name, default)
+        view = self._views.get(name)
+        if view is not None:
+            return view
+        return self.read(name) if name in self._values else default
 
     def has(self, name):
         """True when ``name`` is declared (whether or not it has a value yet)."""
@@ -197,9 +203,8 @@ class FieldRegistry:
 
     def restore(self, state):
         for k, v in state.items():
-            arr = self._values[k] = np.array(v, copy=True)
-            view = self._views[k] = arr.view()
-            view.flags.writeable = False
+            self._values[k] = np.array(v, copy=True)
+            self._views.pop(k, None)
 
     def __contains__(self, name):
         return name in self._values

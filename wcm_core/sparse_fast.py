@@ -51,3 +51,13 @@ def index_array(a):
     if a.size == 0 or (a.max() < 2**31 - 1 and a.min() > -2**31):
         return a.astype(np.int32)
     return a.astype(np.int64)
+
+
+def same_array(a, b):
+    """``numpy.array_equal(a, b)`` for two ndarrays (the cache checks of fixed patterns
+    and geometries), without its argument conversion: equal shapes and entries."""
+    if a is b:
+        return True
+    if not (isinstance(a, np.ndarray) and isinstance(b, np.ndarray)):
+        return bool(np.array_equal(a, b))
+    return a.shape == b.shape and bool((a == b).all())

@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from wcm_core import sparse_fast
+
 from .fluid_force import _DN, N_FACE, N_GAUSS, face_gauss
 from .kernels import element_integrals
 from .patterns import CooPattern
@@ -28,7 +30,7 @@ _PATTERNS = {}
 def _pattern(kind, conn, n_nodes, rows_cols):
     """The CooPattern of ``kind`` on connectivity ``conn`` (cached while conn is equal)."""
     hit = _PATTERNS.get((kind, n_nodes))
-    if hit is not None and hit[0].shape == conn.shape and np.array_equal(hit[0], conn):
+    if hit is not None and hit[0].shape == conn.shape and sparse_fast.same_array(hit[0], conn):
         return hit[1]
     rows, cols, shape = rows_cols()
     pat = CooPattern(rows, cols, shape)

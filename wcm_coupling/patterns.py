@@ -80,9 +80,9 @@ class BlockPattern:
         if self._key is None:
             return False
         kb, ks = self._key
-        return all(np.array_equal(a.indptr, b[0])
-                   and np.array_equal(a.indices, b[1]) for a, b in zip(blocks, kb)) and \
-            all(np.array_equal(a, b) for a, b in zip(sels, ks))
+        return all(sparse_fast.same_array(a.indptr, b[0])
+                   and sparse_fast.same_array(a.indices, b[1]) for a, b in zip(blocks, kb)) and \
+            all(sparse_fast.same_array(a, b) for a, b in zip(sels, ks))
 
     def _build(self, blocks, sels):
         fu, fp = sels

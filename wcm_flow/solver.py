@@ -127,9 +127,9 @@ class DirectSolver:
         cost more than the factorisation on small meshes)."""
         A = A.tocsr()
         c = self._block
-        if not (c is not None and np.array_equal(c[0], free)
-                and (c[1] is A.indptr or np.array_equal(c[1], A.indptr))
-                and (c[2] is A.indices or np.array_equal(c[2], A.indices))):
+        if not (c is not None and sparse_fast.same_array(c[0], free)
+                and (c[1] is A.indptr or sparse_fast.same_array(c[1], A.indptr))
+                and (c[2] is A.indices or sparse_fast.same_array(c[2], A.indices))):
             idx = np.flatnonzero(free)
             marks = sp.csr_matrix((np.arange(1, A.nnz + 1, dtype=float), A.indices,
                                    A.indptr), shape=A.shape)

@@ -25,7 +25,7 @@ import time
 
 import numpy as np
 
-from wcm_core import Submodel, register_submodel
+from wcm_core import Submodel, register_submodel, sparse_fast
 from wcm_core.errors import RunError
 from wcm_core.node_map import to_mesh_nodes
 
@@ -312,9 +312,9 @@ class FlowSubmodel(Submodel):
         r = self.registry
         tau = r.get("pressure_stabilisation") if r.has("pressure_stabilisation") else None
         c = self._stab_cache
-        if (c is not None and c[0] is geo and c[2] == h and np.array_equal(c[3], p_ref)
+        if (c is not None and c[0] is geo and c[2] == h and sparse_fast.same_array(c[3], p_ref)
                 and (c[1] is None if tau is None else
-                     c[1] is not None and np.array_equal(c[1], tau))):
+                     c[1] is not None and sparse_fast.same_array(c[1], tau))):
             return c[4]
         stab = stabilisation(r, self.pattern, geo, h, p_ref)
         self._stab_cache = (geo, None if tau is None else np.array(tau, copy=True), h,
@@ -325,7 +325,7 @@ class FlowSubmodel(Submodel):
         """The assembly of the last :meth:`saturated_system` if the geometry has not moved
         since (the converged Newton iterate), else a new one."""
         if self._system is not None and self._system[2] == self._t_geo and all(
-                np.array_equal(a, b) for a, b in zip(self._system[0], self._geometry())):
+                sparse_fast.same_array(a, b) for a, b in zip(self._system[0], self._geometry())):
             return self._system[1]
         return self._assemble()
 
