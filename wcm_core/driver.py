@@ -338,17 +338,12 @@ class Simulation(RunControl):
         return dt
 
     def _check_finite(self, t):
-        for spec in self.registry.specs():
-            v = self.registry.get(spec.name)
-            # one sum per field: finite unless an entry is inf/nan (or the sum overflows,
-            # then the entries are checked)
-            if v is None or v.dtype.kind != "f" or math.isfinite(v.sum()):
-                continue
-            if not np.all(np.isfinite(v)):
-                bad = int(np.count_nonzero(~np.isfinite(v)))
-                raise RunError(f"field '{spec.name}' of '{spec.owner}' has {bad} non-finite "
-                               f"value(s) at t = {t:g} s", {"field": spec.name,
-                                                            "owner": spec.owner})
+        spec = self.registry.first_nonfinite()
+        if spec is not None:
+            bad = int(np.count_nonzero(~np.isfinite(self.registry.read(spec.name))))
+            raise RunError(f"field '{spec.name}' of '{spec.owner}' has {bad} non-finite "
+                           f"value(s) at t = {t:g} s", {"field": spec.name,
+                                                        "owner": spec.owner})
 
     def _record(self):
         row = {"step": self.n_steps, "t": self.t}

@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -188,6 +189,18 @@ class FieldRegistry:
         except KeyError:
             known = ", ".join(sorted(self._specs)) or "none"
             raise RegistryError(f"field '{name}' is not declared; declared: {known}") from None
+
+    def first_nonfinite(self):
+        """The spec of the first published float field (by name) with an inf or NaN
+        entry, or None: one sum per field (finite unless an entry is not, or the sum
+        overflows, then the entries are checked)."""
+        for name in sorted(self._values):
+            v = self._values[name]
+            if v.dtype.kind != "f" or math.isfinite(v.sum()):
+                continue
+            if not np.all(np.isfinite(v)) and name in self._specs:
+                return self._specs[name]
+        return None
 
     def specs(self):
         """All declarations, sorted by name."""

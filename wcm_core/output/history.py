@@ -49,15 +49,18 @@ class HistoryWriter:
     def __init__(self, path, tail=1000):
         self.path = path
         self.columns = []
+        self._known = set()     # the columns as a set (a row has ~60 keys)
         self.rows = deque(maxlen=tail)
         self.n_rows = 0
         self._packed = {}       # column -> array('d') (in memory only)
         self._fh = None
 
     def append(self, row):
-        new = [k for k in row if k not in self.columns]
+        new = [k for k in row if k not in self._known]
         self.rows.append(dict(row))
-        self.columns += new
+        if new:
+            self.columns += new
+            self._known.update(new)
         if self.path is None:
             for c in new:
                 self._packed[c] = array("d", [math.nan]) * self.n_rows
@@ -116,6 +119,7 @@ class HistoryWriter:
             raise OutputError(f"'{self.path}' has fewer rows than when the checkpoint was "
                               f"written ({n_rows}): not the checkpointed run's history")
         self.columns = lines[0].split(",") if lines[0] else []
+        self._known = set(self.columns)
         tmp = self.path + ".tmp"
         with open(tmp, "w") as fh:
             fh.write("".join(line + "\n" for line in lines[:n_rows + 1]))
