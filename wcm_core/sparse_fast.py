@@ -46,11 +46,15 @@ def csc(data, indices, indptr, shape):
 
 
 def index_array(a):
-    """``a`` as the index dtype scipy picks for it (int32 when every value fits)."""
+    """A read-only copy of ``a`` in the index dtype scipy picks for it (int32 when every
+    value fits): every matrix of a pattern shares it, so a library compacting one in
+    place (``eliminate_zeros``, ``sort_indices`` on unsorted rows) fails loudly instead of
+    corrupting the others."""
     a = np.asarray(a)
-    if a.size == 0 or (a.max() < 2**31 - 1 and a.min() > -2**31):
-        return a.astype(np.int32)
-    return a.astype(np.int64)
+    fits = a.size == 0 or (a.max() < 2**31 - 1 and a.min() > -2**31)
+    out = a.astype(np.int32 if fits else np.int64)
+    out.flags.writeable = False
+    return out
 
 
 def same_array(a, b):
