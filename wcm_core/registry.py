@@ -20,6 +20,7 @@ Examples
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,6 +84,10 @@ class FieldRegistry:
         self.n_elements = int(n_elements)
         self._specs: dict[str, FieldSpec] = {}
         self._values: dict[str, np.ndarray] = {}
+        # read-only views of _values (made at the first read after a publish, not at
+        # every read: a monolithic step reads ~80 times) and expected shapes per name
+        self._views: dict[str, np.ndarray] = {}
+        self._shapes: dict[str, tuple] = {}
         self._required: dict[str, list[str]] = {}
 
     # -- declarations -------------------------------------------------------------
@@ -110,6 +115,7 @@ class FieldRegistry:
             if old != spec:
                 raise RegistryError(f"field '{name}' re-declared by '{owner}' with another spec")
         self._specs[name] = spec
+        self._shapes[name] = spec.expected_shape(self.n_nodes, self.n_elements)
         return spec
 
     def require(self, name, by):
@@ -145,27 +151,33 @@ class FieldRegistry:
 
     def _store(self, spec, value):
         arr = np.asarray(value, dtype=float) if not isinstance(value, np.ndarray) else value
-        want = spec.expected_shape(self.n_nodes, self.n_elements)
+        want = self._shapes[spec.name]
         if arr.shape != want:
             raise RegistryError(
                 f"field '{spec.name}' ({spec.location}) must have shape {want}, got {arr.shape}"
             )
         self._values[spec.name] = arr
+        self._views.pop(spec.name, None)
 
     def read(self, name):
         """Current value of ``name`` as a read-only view."""
-        spec = self.spec(name)
-        if name not in self._values:
-            raise RegistryError(f"field '{name}' (owner '{spec.owner}') has not been published yet")
-        view = self._values[name].view()
-        view.flags.writeable = False
+        view = self._views.get(name)
+        if view is None:
+            arr = self._values.get(name)
+            if arr is None:
+                spec = self.spec(name)
+                raise RegistryError(
+                    f"field '{name}' (owner '{spec.owner}') has not been published yet")
+            view = self._views[name] = arr.view()
+            view.flags.writeable = False
         return view
 
     def get(self, name, default=None):
         """Value of ``name`` if it is declared and published, else ``default``."""
-        if name in self._values:
-            return self.read(name)
-        return default
+        view = self._views.get(name)
+        if view is not None:
+            return view
+        return self.read(name) if name in self._values else default
 
     def has(self, name):
         """True when ``name`` is declared (whether or not it has a value yet)."""
@@ -177,6 +189,18 @@ class FieldRegistry:
         except KeyError:
             known = ", ".join(sorted(self._specs)) or "none"
             raise RegistryError(f"field '{name}' is not declared; declared: {known}") from None
+
+    def first_nonfinite(self):
+        """The spec of the first published float field (by name) with an inf or NaN
+        entry, or None: one sum per field (finite unless an entry is not, or the sum
+        overflows, then the entries are checked)."""
+        for name in sorted(self._values):
+            v = self._values[name]
+            if v.dtype.kind != "f" or math.isfinite(v.sum()):
+                continue
+            if not np.all(np.isfinite(v)) and name in self._specs:
+                return self._specs[name]
+        return None
 
     def specs(self):
         """All declarations, sorted by name."""
@@ -191,7 +215,9 @@ class FieldRegistry:
         return {k: np.array(v, copy=True) for k, v in self._values.items()}
 
     def restore(self, state):
-        self._values.update({k: np.array(v, copy=True) for k, v in state.items()})
+        for k, v in state.items():
+            self._values[k] = np.array(v, copy=True)
+            self._views.pop(k, None)
 
     def __contains__(self, name):
         return name in self._values
