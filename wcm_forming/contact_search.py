@@ -148,6 +148,21 @@ def _mesh_gap(T, p0, p1, p2, grid_h, grid_lo, grid_dims, cell_ptr, cell_start, c
 
 
 @njit(cache=True)
+def pair_normal_gap(j, i, T, x, tool_n, tool_pos, surf):
+    """Gap and unit normal of contact pair j (node i, tool T): a plane's from its normal and
+    position (written to ``surf``), a shaped tool's as :func:`surface_gaps` left them."""
+    if surf.kind[T] == PLANE:
+        n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
+        g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
+             + (x[i, 2] - tool_pos[T, 2]) * n2)
+        surf.pair_gap[j] = g
+        surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
+        return g, n0, n1, n2
+    return (surf.pair_gap[j], surf.pair_normal[j, 0], surf.pair_normal[j, 1],
+            surf.pair_normal[j, 2])
+
+
+@njit(cache=True)
 def surface_gaps(x, pr_node, pr_tool, tool_pos, surf):
     """Gap, unit normal (from the tool into the stack), closest face (meshes; −1
     otherwise) and signed curvature of the normal field of every pair of a shaped tool,

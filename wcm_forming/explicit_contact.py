@@ -14,7 +14,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .contact_search import PLANE, surface_gaps
+from .contact_search import pair_normal_gap, surface_gaps
 from .histories import motion
 
 
@@ -85,15 +85,7 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
         T = pr_tool[j]
         k = pr_k0[j] + (pr_k1[j] - pr_k0[j]) * s_time
         pr_k[j] = k
-        if surf.kind[T] == PLANE:
-            n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
-            g = ((x[i, 0] - tool_pos[T, 0]) * n0 + (x[i, 1] - tool_pos[T, 1]) * n1
-                 + (x[i, 2] - tool_pos[T, 2]) * n2)
-            surf.pair_gap[j] = g
-            surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
-        else:
-            g = surf.pair_gap[j]
-            n0, n1, n2 = surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2]
+        g, n0, n1, n2 = pair_normal_gap(j, i, T, x, tool_n, tool_pos, surf)
         omega2_pairs[j] = max(pr_k0[j], pr_k1[j]) * pr_area[j] / m_node[i]
         if (g >= 0.0 and pr_held[j] == 0.0) or g == np.inf:
             pr_p[j] = 0.0

@@ -19,8 +19,9 @@ from numba import njit
 
 from wcm_core.errors import RunError
 
-from .contact_search import CYLINDER, PLANE, pair_gaps, surface_gaps
+from .contact_search import CYLINDER, PLANE, pair_gaps, pair_normal_gap, surface_gaps
 from .explicit_contact import tool_positions
+from .friction_tangent import add_friction_tangent
 
 
 @njit(cache=True)
@@ -45,16 +46,8 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
     surface_gaps(x, pr_node, pr_tool, pos1, surf)
     for j in range(pr_node.shape[0]):
         i, T = pr_node[j], pr_tool[j]
-        curv = 0.0
-        if surf.kind[T] == PLANE:
-            n0, n1, n2 = tool_n[T, 0], tool_n[T, 1], tool_n[T, 2]
-            g = ((x[i, 0] - pos1[T, 0]) * n0 + (x[i, 1] - pos1[T, 1]) * n1
-                 + (x[i, 2] - pos1[T, 2]) * n2)
-            surf.pair_gap[j] = g
-            surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2] = n0, n1, n2
-        else:
-            g, curv = surf.pair_gap[j], surf.pair_curvature[j]
-            n0, n1, n2 = surf.pair_normal[j, 0], surf.pair_normal[j, 1], surf.pair_normal[j, 2]
+        g, n0, n1, n2 = pair_normal_gap(j, i, T, x, tool_n, pos1, surf)
+        curv = 0.0 if surf.kind[T] == PLANE else surf.pair_curvature[j]
         nv = (n0, n1, n2)
         k, A = pr_k[j], pr_area[j]
         p = surf.pair_lambda[j] - k * g        # augmented Lagrangian: λ = 0 plain penalty
@@ -90,23 +83,11 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
                     if cyl:
                         pab -= surf.axis[T, a] * surf.axis[T, b]
                     kc[j, a, b] -= A * p * curv * pab
-        if tm <= lim:
+        slipping, e = add_friction_tangent(kc, j, A, kt, nv, t, tm, lim)
+        if slipping and p > 0.0 and tool_mu[T] * p < tool_tau[T]:   # Coulomb: lim = μ p(x)
             for a in range(3):
                 for b in range(3):
-                    kc[j, a, b] += A * kt * ((1.0 if a == b else 0.0) - nv[a] * nv[b])
-        else:
-            sc = lim / tm
-            e = t / tm
-            for a in range(3):
-                for b in range(3):
-                    kc[j, a, b] += A * kt * sc * ((1.0 if a == b else 0.0) - nv[a] * nv[b]
-                                                  - e[a] * e[b])
-            if p > 0.0 and tool_mu[T] * p < tool_tau[T]:   # Coulomb branch: lim = μ p(x)
-                for a in range(3):
-                    for b in range(3):
-                        kc[j, a, b] += A * tool_mu[T] * k * e[a] * nv[b]
-            for c in range(3):
-                t[c] *= sc
+                    kc[j, a, b] += A * tool_mu[T] * k * e[a] * nv[b]
         pr_p[j] = p
         for c in range(3):
             pr_tt[j, c] = t[c]

@@ -26,6 +26,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .friction_tangent import add_friction_tangent
+
 #: ply pairs: lower and upper node, area, unit normal (k, 3); the friction table per pair
 #: (k, 2, 4) rows dry / wet, columns μ, τ_max, stiffness ratio, film viscosity η/h; the
 #: state: wet weight w, penalty per area now / at the step start / end, traction (k, 3),
@@ -185,17 +187,8 @@ def ply_forces_implicit(x, x0, h, pp, tt0, fcon, kc):
         for a in range(3):
             for b in range(3):
                 kc[j, a, b] = A * k * nv[a] * nv[b]
-        if tm <= lim:
-            for a in range(3):
-                for b in range(3):
-                    kc[j, a, b] += A * kt * ((1.0 if a == b else 0.0) - nv[a] * nv[b])
-        else:
-            sc = lim / tm
-            e = t / tm
-            for a in range(3):
-                for b in range(3):
-                    kc[j, a, b] += A * kt * sc * ((1.0 if a == b else 0.0) - nv[a] * nv[b]
-                                                  - e[a] * e[b])
+        slipping, e = add_friction_tangent(kc, j, A, kt, nv, t, tm, lim)
+        if slipping:
             dlim = np.zeros(3)
             for s in range(2):
                 ws = (1.0 - w) if s == 0 else w
@@ -214,8 +207,6 @@ def ply_forces_implicit(x, x0, h, pp, tt0, fcon, kc):
             for a in range(3):
                 for b in range(3):
                     kc[j, a, b] -= A * e[a] * dlim[b]
-            for c in range(3):
-                t[c] *= sc
         pp.pressure[j] = p
         for c in range(3):
             pp.traction[j, c] = t[c]
