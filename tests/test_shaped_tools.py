@@ -289,7 +289,7 @@ def test_sphere_and_cylinder_gaps_punch_and_cavity():
 
 def test_force_controlled_sphere_balances_its_press_and_reports_its_compliance():
     """Implicit, a sphere under 0.5 N (force control along its normal): the contact
-    force equals the press force, and with the implicit default penalty (1000) the
+    force equals the press force, and with penalty 1000 (the default stays 10) the
     sphere sinks into the stack by less than 0.1 % of its travel (summary.json)."""
     mesh = stack_mesh((10.0, 10.0), (10, 10), [0.5] * 4)
     scene = {

@@ -62,6 +62,15 @@ def _limit(law, j, w, p, speed):
 
 
 @njit(cache=True)
+def _open(pp, j):
+    """An open pair carries nothing: pressure, traction and force zero."""
+    pp.pressure[j] = 0.0
+    for c in range(3):
+        pp.traction[j, c] = 0.0
+        pp.force[j, c] = 0.0
+
+
+@njit(cache=True)
 def ply_forces(t, x, vhalf, dt_step, m_node, pp, ct_t, update_friction, fcon):
     """Explicit step: add the ply pairs' forces to fcon (after the tool contact zeroed it).
 
@@ -81,10 +90,7 @@ def ply_forces(t, x, vhalf, dt_step, m_node, pp, ct_t, update_friction, fcon):
         g = ((x[u, 0] - x[i, 0]) * n0 + (x[u, 1] - x[i, 1]) * n1
              + (x[u, 2] - x[i, 2]) * n2)
         if g > 0.0:       # open (a touching pair, g = 0, keeps its normal stiffness)
-            pp.pressure[j] = 0.0
-            for c in range(3):
-                pp.traction[j, c] = 0.0
-                pp.force[j, c] = 0.0
+            _open(pp, j)
             continue
         p = -k * g
         v0 = vhalf[u, 0] - vhalf[i, 0]
@@ -161,10 +167,7 @@ def ply_forces_implicit(x, x0, h, pp, tt0, fcon, kc):
         for c in range(3):
             g += (x[u, c] - x[i, c]) * nv[c]
         if g > 0.0:       # open (a touching pair, g = 0, keeps its normal stiffness)
-            pp.pressure[j] = 0.0
-            for c in range(3):
-                pp.traction[j, c] = 0.0
-                pp.force[j, c] = 0.0
+            _open(pp, j)
             continue
         p = -k * g
         kt = ((1.0 - w) * pp.law[j, 0, 2] + w * pp.law[j, 1, 2]) * k
