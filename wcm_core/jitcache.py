@@ -3,9 +3,9 @@
 The kernels of forming and flow are compiled on their first call and cached on disk
 (``@njit(cache=True)``, numba's index files ``*.nbi`` in the package's ``__pycache__``
 or numba's cache folder). On a fresh install nothing is cached and the first run is
-silent for ~30 s while numba compiles. :func:`cold_packages` tells, without compiling
-anything, which packages of a scene have no cached kernel yet (none of their cached
-dispatchers has an index file); ``wcm run`` then prints :data:`MESSAGE` on stderr.
+silent for one to three minutes while numba compiles. :func:`cold_packages` tells,
+without compiling anything, which packages of a scene have no cached kernel yet (none
+of their cached dispatchers has an index file); ``wcm run`` then prints :data:`MESSAGE` on stderr.
 """
 
 from __future__ import annotations
