@@ -217,15 +217,33 @@ def test_wet_dry_without_a_fill_factor_and_rate_laws_at_tools_are_refused():
         Simulation(scene)
 
 
-def test_monolithic_coupling_refuses_sliding_interfaces():
+def test_monolithic_coupling_refuses_sliding_interfaces(tmp_path, capsys):
+    """The monolithic u–p Newton assumes one node numbering for skeleton and resin: a
+    scene with sliding interfaces is refused with one problem that names both keys, and
+    ``wcm validate`` says so in one line (exit code 1, no traceback)."""
+    from scene_text import example_variant, write_scene
+
+    from wcm_core.cli import main
     from wcm_coupling.cases import terzaghi_scene
 
     scene = terzaghi_scene(scheme="monolithic", end=0.1)
     scene["forming"] = {"integrator": "implicit"}
     scene["mesh"]["plies"] = {"count": 2, "thickness": 5.0, "elements_through": 2,
                               "interfaces": "sliding"}
-    with pytest.raises(SceneError, match="monolithic"):
+    with pytest.raises(SceneError) as err:
         Simulation(scene)
+    assert err.value.keys == ["coupling.scheme"]
+    msg = str(err.value)
+    assert "monolithic" in msg and "mesh.plies.interfaces" in msg and "\n" not in msg
+    scene["mesh"]["plies"]["interfaces"] = "bonded"          # the same scene bonded: runs
+    Simulation(scene)
+    text = example_variant("strip_plies_wetdry.toml",
+                           {'scheme = "weak"': 'scheme = "monolithic"'})
+    capsys.readouterr()
+    assert main(["validate", write_scene(tmp_path, text)]) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert "coupling.scheme" in err and "mesh.plies.interfaces" in err
 
 
 def test_merged_registry_means_intensive_and_sums_extensive_node_fields():

@@ -95,6 +95,7 @@ def publish_fields(model):
     slip = np.zeros(mesh.n_nodes)
     np.add.at(slip, ct.pair_node, model.surf.pair_slip)
     reg.publish("contact_slip", slip, s)
+    model.plies.publish(reg, model.x, s)      # sliding ply interfaces (when declared)
 
 
 @njit(cache=True)

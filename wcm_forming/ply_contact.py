@@ -234,6 +234,25 @@ class PlyContact:
                 out[f"{key}.wet_weight"] = float(pp.wet[s].mean())
         return out
 
+    def publish(self, registry, x, section):
+        """Publish the interface fields (:data:`INTERFACE_FIELDS`) of the pairs' state."""
+        if not registry.has("ply_pressure"):
+            return
+        pp, n = self.pp, len(x)
+        pres, slip, shear = np.zeros(n), np.zeros(n), np.zeros((n, 3))
+        s = self.slip(x)
+        for side, sign in ((pp.upper, 1.0), (pp.lower, -1.0)):
+            pres[side] = pp.pressure
+            slip[side] = s
+            shear[side] = sign * pp.traction
+        registry.publish("ply_pressure", pres, section)
+        registry.publish("ply_shear", shear, section)
+        registry.publish("ply_slip", slip, section)
+        if registry.has("ply_wet_weight"):
+            wet = np.zeros(n)
+            wet[pp.lower] = wet[pp.upper] = pp.wet
+            registry.publish("ply_wet_weight", wet, section)
+
 
 #: history.csv units of :meth:`PlyContact.columns`
 HISTORY_UNITS = {"plies.*.shear_force": "N", "plies.*.normal_force": "N",
@@ -248,16 +267,46 @@ def scene_problems(scene, mesh):
     cp = scene.get("coupling") or {}
     if cp.get("scheme") == "monolithic":
         problems.append(("coupling.scheme", "the monolithic scheme does not take sliding ply "
-                         "interfaces yet (its u–p blocks assume one node numbering); use "
-                         "\"weak\" or \"strong\", or bonded interfaces"))
+                         "interfaces (mesh.plies.interfaces = \"sliding\"): its u–p blocks "
+                         "assume one node numbering for the skeleton and the resin; use "
+                         "coupling.scheme = \"weak\" or \"strong\", or "
+                         "mesh.plies.interfaces = \"bonded\""))
     return problems
+
+
+def _is_wet_dry(spec):
+    return issubclass(friction_laws.get(spec["friction"]["law"]), WetDry)
 
 
 def require_fields(registry, spec, section):
     """A wet-dry law reads the flow's ``fill_factor``: required when declared."""
-    law = friction_laws.get(spec["friction"]["law"])
-    if issubclass(law, WetDry):
+    if _is_wet_dry(spec):
         registry.require("fill_factor", by=section)
 
 
-__all__ = ["HISTORY_UNITS", "PLIES", "PlyContact", "require_fields", "scene_problems"]
+#: the interface fields (ParaView): (name, shape, unit, description); ``ply_wet_weight``
+#: only with a wet-dry law. Both nodes of a pair carry the pair's value (the shear with
+#: the sign of the force on that node's ply), every other node 0.
+INTERFACE_FIELDS = (
+    ("ply_pressure", (), "MPa", "Contact pressure p of the sliding ply interface at the "
+     "node pair (penalty, effective: the resin pressure is not in it)"),
+    ("ply_shear", (3,), "MPa", "Tangential traction of the sliding ply interface on this "
+     "node's ply (the pair's two nodes carry opposite values)"),
+    ("ply_slip", (), "mm", "Relative tangential displacement |r_T| of the node pair of a "
+     "sliding ply interface (0 at t = 0)"),
+    ("ply_wet_weight", (), "1", "Wet weight w of the wet-dry interface friction at the node "
+     "pair (0 dry, 1 wet; from the fill factor of the coupling step start)"),
+)
+
+
+def declare_fields(registry, mesh, spec, section):
+    """Declare :data:`INTERFACE_FIELDS` when the mesh has sliding interfaces."""
+    if not mesh.interfaces:
+        return
+    for name, shape, unit, doc in INTERFACE_FIELDS:
+        if name != "ply_wet_weight" or _is_wet_dry(spec):
+            registry.declare(name, "node", shape, unit, section, doc)
+
+
+__all__ = ["HISTORY_UNITS", "INTERFACE_FIELDS", "PLIES", "PlyContact", "declare_fields",
+           "require_fields", "scene_problems"]

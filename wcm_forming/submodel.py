@@ -85,6 +85,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         declare_fields(registry, self.section)
         registry.require("initial_fiber_volume_content", by=self.section)
         ply_contact.require_fields(registry, self.params["plies"], self.section)
+        ply_contact.declare_fields(registry, mesh, self.params["plies"], self.section)
         # the laws once, for the declarations and the set-up
         self.membrane, self.compaction = make_laws(self.materials)
         if self.materials and all(c is not None for c in self.compaction):
