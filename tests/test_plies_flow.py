@@ -3,6 +3,8 @@ numbering (wcm_core.node_map), so both sides of an interface carry one pressure 
 fill factor; the resin balance holds with a front crossing the interfaces; the wet-dry
 friction follows the real front."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -11,6 +13,7 @@ from wcm_core.mesh import merged_mesh
 from wcm_coupling.cases import terzaghi_scene
 
 P0 = 0.002
+EXAMPLES = os.path.join(os.path.dirname(__file__), "..", "examples")
 
 
 def _models(sim):
@@ -129,3 +132,73 @@ def test_wet_dry_friction_follows_the_flow_front():
     # (the forming reads the fill factor of the step start: w lags one step behind f)
     assert dmu.max() <= 1.5 / (band[1] - band[0]) * df.max() * (0.3 - 0.1)
     assert dmu.max() > 0.25 * 1.5 / (band[1] - band[0]) * df.max() * (0.3 - 0.1)
+
+
+def _wetdry_strip(tmp_path):
+    """examples/strip_plies_wetdry.toml coarse: 6 × 1 elements in plane (5 mm), 0.5 s
+    steps to 10 s: the front (1 mm/s) fills the CVs of the nodes at x = 0 and 5 mm."""
+    from wcm_core.scene import load_scene
+
+    sc = load_scene(os.path.join(EXAMPLES, "strip_plies_wetdry.toml"))
+    sc["mesh"]["elements"] = [6, 1]
+    sc["time"].update(end=10.0, step=0.5)
+    sc["output"].update(vtu_interval=0.0, plots=False)
+    sc["flow"]["front_probes"][0]["n"] = 61
+    return sc
+
+
+@pytest.mark.slow
+@pytest.mark.filterwarnings("ignore::wcm_coupling.base.RegimeWarning")
+def test_wet_dry_strip_friction_switches_within_the_band_as_the_front_passes(tmp_path):
+    """The wet-dry strip (injection, plies pulled out against each other, every interface
+    slipping at 0.02 mm/s): at every pair the tangential traction is the limit of the
+    law at the fill factor f of the step start, |t| = (1 − w) μ_dry p + w μ_wet p with
+    w = 3s² − 2s³, s = (f − 0.3)/0.4 computed here from the registry's fill factor: μ_dry
+    = 0.3 before the band, 0.1 after it, the switch within it; the interfaces' slip is
+    the prescribed 0.02 t; the resin balance closes to 1e-10 every step; the ParaView
+    file carries the interface fields."""
+    import meshio
+
+    sim = Simulation(_wetdry_strip(tmp_path), out_dir=str(tmp_path))
+    forming, flow = _models(sim)
+    pl = forming.plies
+    pp = pl.pp
+    f_start = np.zeros(sim.mesh.n_nodes)          # the fill factor the step starts from
+    seen = {"dry": 0, "band": 0, "wet": 0}
+    err = 0.0
+    while not sim.done:
+        sim.step()
+        assert abs(flow.resin.balance_error()) <= 1e-10
+        f = 0.5 * (f_start[pp.lower] + f_start[pp.upper])
+        s = np.clip((f - 0.3) / 0.4, 0.0, 1.0)
+        w = 3 * s**2 - 2 * s**3
+        mu = (1 - w) * 0.3 + w * 0.1         # the film term 1e-6 × 0.02 MPa is ≪ 0.1 p
+        tn = np.linalg.norm(pp.traction, axis=1)
+        assert np.all(pp.pressure > 0.02)
+        if sim.t > 0.75:                      # past the first step's elastic stick
+            err = max(err, float(np.max(np.abs(tn / pp.pressure - mu))))
+            seen["dry"] += int(np.sum(f < 0.3))
+            seen["band"] += int(np.sum((f > 0.3) & (f < 0.7)))
+            seen["wet"] += int(np.sum(f > 0.7))
+        slip = pl.slip(forming.x)
+        assert np.allclose(slip, 0.02 * sim.t, rtol=1e-6)
+        f_start = np.asarray(sim.registry.read("fill_factor")).copy()
+    sim.finish()
+    assert err < 1e-12, err                             # measured 1e-16: slip is exact
+    assert min(seen.values()) >= 5, seen                 # before, in and after the band
+    for k in pl.interfaces:                  # every interface: both dry and wet pairs
+        on = pl.index == k
+        fk = f_start[pp.lower[on]]
+        assert fk.min() < 0.3 and fk.max() > 0.7
+    # the front where the injected volume fills the pores: Q t/((1 − φ0) A) = 10.06 mm
+    # (the closure squeezes a little more forward), within half an element (measured 10.7)
+    assert abs(flow.diagnostics()["front.midplane"] - 14.0 * 10.0 / (0.58 * 24.0)) < 2.5
+    vtu = sorted((tmp_path / "vtk").glob("step_*.vtu"))[-1]
+    pd = meshio.read(vtu).point_data
+    assert np.allclose(pd["ply_wet_weight"][pp.lower], pp.wet)
+    assert np.allclose(pd["ply_shear"][pp.upper], pp.traction)
+    assert np.allclose(pd["ply_shear"][pp.lower], -pp.traction)
+    assert np.allclose(pd["ply_slip"][pp.upper], 0.02 * sim.t, rtol=1e-6)
+    assert np.allclose(pd["ply_pressure"][pp.lower], pp.pressure)
+    inner = np.setdiff1d(np.arange(sim.mesh.n_nodes), np.r_[pp.lower, pp.upper])
+    assert np.all(pd["ply_pressure"][inner] == 0.0)
