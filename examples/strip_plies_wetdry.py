@@ -16,6 +16,7 @@ records per coupling step
 - the resin balance (part + vented − injected − initial, relative).
 
     python examples/strip_plies_wetdry.py [--out out/strip_plies_wetdry] [--quick]
+                                          [--scheme weak|strong] [--end T]
                                           [--plot docs/img/strip_plies_wetdry.png]
 
 ``--quick``: 10 × 1 elements in plane and 0.4 s coupling steps (the test,
@@ -45,8 +46,14 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 
 
-def scene(quick=False, end=None):
-    """The example scene (``quick``: the coarse resolution; ``end``: a shorter run)."""
+#: the strong scheme's settings for ``--scheme strong`` (those of examples/strip_plies.toml)
+STRONG = {"scheme": "strong", "subiterations": {"max": 30, "rtol": 1e-5, "atol": 1e-6,
+                                                 "relaxation": "iqn-ils", "fixed_stress": 1.0}}
+
+
+def scene(quick=False, end=None, scheme="weak"):
+    """The example scene (``quick``: the coarse resolution; ``end``: a shorter run;
+    ``scheme = "strong"``: two-way coupled, the resin pressure acting on the plies)."""
     with open(os.path.join(HERE, "strip_plies_wetdry.toml"), "rb") as fh:
         sc = copy.deepcopy(tomllib.load(fh))
     if quick:
@@ -54,6 +61,8 @@ def scene(quick=False, end=None):
         sc["time"]["step"] = 0.4
     if end is not None:
         sc["time"]["end"] = end
+    if scheme == "strong":
+        sc["coupling"] = copy.deepcopy(STRONG)
     return sc
 
 
@@ -226,6 +235,8 @@ def main(argv=None):
     ap.add_argument("--out", default="out/strip_plies_wetdry")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--end", type=float, default=None, help="shorter run (s)")
+    ap.add_argument("--scheme", choices=("weak", "strong"), default="weak",
+                    help="coupling scheme (the scene's is weak; strong: two-way)")
     ap.add_argument("--plot", default=None,
                     help="figure path (default: OUT/strip_plies_wetdry.png)")
     ap.add_argument("--from-json", default=None,
@@ -235,7 +246,7 @@ def main(argv=None):
         with open(a.from_json) as fh:
             rec = json.load(fh)
     else:
-        rec = run(scene(a.quick, a.end), out_dir=a.out)
+        rec = run(scene(a.quick, a.end, a.scheme), out_dir=a.out)
         os.makedirs(a.out, exist_ok=True)
         with open(os.path.join(a.out, "strip_plies_wetdry.json"), "w") as fh:
             json.dump(rec, fh, indent=1)
