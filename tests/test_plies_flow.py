@@ -1,7 +1,8 @@
 """One pressure field through a stack with sliding plies: the flow works on the bonded node
 numbering (wcm_core.node_map), so both sides of an interface carry one pressure and one
 fill factor; the resin balance holds with a front crossing the interfaces; the wet-dry
-friction follows the real front."""
+friction follows the real front (a block, and the injected strip of
+examples/strip_plies_wetdry.toml with its plies pulled out against each other)."""
 
 import os
 

@@ -1,6 +1,7 @@
 """Sliding ply interfaces of the forming model: the ``[forming.plies]`` keys, the contact
-pairs built from the mesh's :class:`wcm_core.mesh.PlyInterface` list, and what the
-integrators call each step (penalty, wet weights, slip check, implicit tangent and work).
+pairs built from the mesh's :class:`wcm_core.mesh.PlyInterface` list, what the
+integrators call each step (penalty, wet weights, slip check, implicit tangent and work),
+and the interface node fields for ParaView (:data:`INTERFACE_FIELDS`).
 
 The kernels are in :mod:`wcm_forming.ply_kernels`. Limits of the node-to-node
 (small-sliding) formulation: the pairs are the nodes that coincided in the reference
