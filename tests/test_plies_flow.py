@@ -135,7 +135,7 @@ def test_wet_dry_friction_follows_the_flow_front():
     assert dmu.max() > 0.25 * 1.5 / (band[1] - band[0]) * df.max() * (0.3 - 0.1)
 
 
-def _wetdry_strip(tmp_path):
+def _wetdry_strip():
     """examples/strip_plies_wetdry.toml coarse: 6 × 1 elements in plane (5 mm), 0.5 s
     steps to 10 s: the front (1 mm/s) fills the CVs of the nodes at x = 0 and 5 mm."""
     from wcm_core.scene import load_scene
@@ -160,7 +160,7 @@ def test_wet_dry_strip_friction_switches_within_the_band_as_the_front_passes(tmp
     file carries the interface fields."""
     import meshio
 
-    sim = Simulation(_wetdry_strip(tmp_path), out_dir=str(tmp_path))
+    sim = Simulation(_wetdry_strip(), out_dir=str(tmp_path))
     forming, flow = _models(sim)
     pl = forming.plies
     pp = pl.pp
