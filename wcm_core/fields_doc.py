@@ -119,8 +119,33 @@ def motion_scene(n_tools=2):
     return scene
 
 
+def plies_scene(n_tools=2):
+    """Implicit forming with sliding ply interfaces and wet-dry friction + flow, weak
+    coupling.
+
+    Parameters
+    ----------
+    n_tools : int
+        Number of tools (punch, plate, then side tools).
+
+    Returns
+    -------
+    dict
+        A scene as :func:`wcm_core.load_scene` takes it.
+    """
+    scene = _wet(_stack(n_tools))
+    scene["scene"] = {"name": "fields_plies"}
+    scene["mesh"]["plies"]["interfaces"] = "sliding"
+    scene["boundary"] = _PINS
+    scene["forming"] = {"integrator": "implicit", "plies": {"friction": {
+        "law": "wet-dry", "band": [0.3, 0.7], "dry": {"law": "coulomb", "coefficient": 0.3},
+        "wet": {"law": "viscous", "coefficient": 0.1, "viscosity": 1e-7}}}}
+    scene["coupling"] = {"scheme": "weak"}
+    return scene
+
+
 #: the representative scenes, in the order their owners are listed
-SCENES = (strong_scene, monolithic_scene, motion_scene)
+SCENES = (strong_scene, monolithic_scene, motion_scene, plies_scene)
 
 
 @dataclass
@@ -261,4 +286,4 @@ def fields_markdown(rows=None):
 
 
 __all__ = ["SCENES", "FieldRow", "collect_fields", "fields_markdown", "monolithic_scene",
-           "motion_scene", "strong_scene"]
+           "motion_scene", "plies_scene", "strong_scene"]
