@@ -307,6 +307,9 @@ class Simulation(RunControl):
         self.probes.sample(self.t, self.registry, self._tol)
         if self._vtk is not None and self._vtk.due(self.t, final=self.done):
             self._vtk.write(self.t, self.registry)
+            for m in self.submodels:    # a submodel's own ParaView series (the tools)
+                if hasattr(m, "write_vtk_frame"):
+                    m.write_vtk_frame(self.out_dir, self._vtk.entries)
 
     def _fail(self, exc):
         self.status = "failed"

@@ -33,6 +33,7 @@ from .mass_scaling import density_factors, lump_masses
 from .schema import BOUNDARY, MATERIAL, SCHEMA, TOOL, scene_problems
 from .setup_checks import setup_checks
 from .state import CONTACT_STATE, TOOL_STATE, build_boundary, build_elements, build_tools
+from .tool_output import write_tool_frames
 from .tool_shapes import tool_surfaces
 
 #: explicit steps between two updates of the contact penalty and the hourglass stiffness
@@ -439,3 +440,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
 
     def summary(self):
         return reports.summary(self)
+
+    def write_vtk_frame(self, out_dir, entries):
+        """The tools' surfaces for the stack's newest ParaView frame
+        (:func:`wcm_forming.tool_output.write_tool_frames`)."""
+        write_tool_frames(self, out_dir, entries)
