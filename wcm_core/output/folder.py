@@ -1,7 +1,8 @@
 """The output folder of a run: what wcm owns in it, refusing or clearing an older run.
 
 A run's folder holds ``summary.json``, ``history.csv``, ``coupling.csv``, ``result.pvd``,
-``vtk/step_*.vtu``, ``probes/*.csv`` and ``*.png``, ``*.png`` plots and ``checkpoint.pkl``
+``vtk/step_*.vtu``, ``tool_*.pvd`` with ``tools/*.vtu`` (the tools' surfaces),
+``probes/*.csv`` and ``*.png``, ``*.png`` plots and ``checkpoint.pkl``
 (and their ``*.tmp`` while being replaced). A new run into a folder that holds any of
 them would leave a mix of two runs (an older ``summary.json`` beside a shorter history,
 stale VTU files), so :func:`prepare_output_dir` refuses, or with ``overwrite`` removes
@@ -20,7 +21,7 @@ from ..errors import OutputError
 OWNED_FILES = ("summary.json", "history.csv", "coupling.csv", "result.pvd", "checkpoint.pkl")
 #: patterns of the other files a run writes (relative to its folder)
 OWNED_PATTERNS = ("*.png", "vtk/step_*.vtu", "probes/*.csv", "probes/*.png", "*.tmp",
-                  "vtk/*.tmp", "probes/*.tmp")
+                  "vtk/*.tmp", "probes/*.tmp", "tool_*.pvd", "tools/*.vtu")
 OVERWRITE_HINT = ("choose another output folder, or replace that run with --overwrite "
                   "(wcm run) / overwrite=True (Simulation)")
 
@@ -63,7 +64,7 @@ def prepare_output_dir(out_dir, overwrite=False):
     try:
         for p in owned:
             os.remove(p)
-        for sub in ("vtk", "probes"):
+        for sub in ("vtk", "probes", "tools"):
             d = os.path.join(out_dir, sub)
             if os.path.isdir(d) and not os.listdir(d):
                 os.rmdir(d)
