@@ -13,9 +13,9 @@ Writes to the output folder, besides the run's own files: ``hemisphere_shear.png
 ``hemisphere_report.json`` (the printed numbers). The tools' surfaces are in
 ``tool_<name>.pvd`` beside ``result.pvd`` (open them together in ParaView).
 
-``--profile`` times the explicit kernels on the run's final state (element forces, the
-contact kernel, the shaped tools' contact search alone) and reports the share of a
-step the contact search takes.
+``--profile`` times the explicit kernels on the run's final state in CPU time on one
+thread (element forces, the whole force evaluation, the shaped tools' contact search
+alone) and reports the share of the force evaluation the contact search takes.
 
 Usage::
 
@@ -282,9 +282,12 @@ def plot(out_dir, report, d):
 
 # -- profile ----------------------------------------------------------------------------------
 def profile(sim, repeat=200):
-    """Mean time (s) per call of the explicit kernels on the forming submodel's current
-    state: element forces, the whole force evaluation of a step (elements, tools, contact,
-    ply pairs) and the shaped tools' contact search (gaps and normals of all pairs)."""
+    """CPU time (s) per call of the explicit kernels on the forming submodel's current
+    state, on one thread (process CPU time: a loaded machine does not skew the shares):
+    element forces, the whole force evaluation of a step (elements, tools, contact, ply
+    pairs) and the shaped tools' contact search (gaps and normals of all pairs)."""
+    import numba
+
     from wcm_forming import explicit as ex
     from wcm_forming.contact_search import surface_gaps
 
@@ -292,20 +295,24 @@ def profile(sim, repeat=200):
 
     def timed(f):
         f()                                     # compiled already; warm the caches
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(repeat):
             f()
-        return (time.perf_counter() - t0) / repeat
+        return (time.process_time() - t0) / repeat
 
-    with m._threads():
+    n_threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
         t_el = timed(lambda: ex.element_forces(m.x, m.el, m.omega2, m.fint))
         t_all = timed(lambda: ex.compute_forces(
             m.t, 0.0, False, m.x, m.vhalf, m.m_node, m.el, m.ct, m.tools_arr, m.hist,
             m.fint, m.fcon, m.omega2, m.omega2_pairs, m.tool_pos, m.tool_vel, m.plies.pp,
             m.surf))
-    pr_node, pr_tool = m.ct[0], m.ct[1]
-    t_search = timed(lambda: surface_gaps(m.x, pr_node, pr_tool, m.tool_pos, m.surf))
-    return {"repeat": repeat, "pairs": int(len(pr_node)),
+        pr_node, pr_tool = m.ct[0], m.ct[1]
+        t_search = timed(lambda: surface_gaps(m.x, pr_node, pr_tool, m.tool_pos, m.surf))
+    finally:
+        numba.set_num_threads(n_threads)
+    return {"repeat": repeat, "pairs": int(len(pr_node)), "threads": 1,
             "element_forces_s": t_el, "force_evaluation_s": t_all,
             "contact_search_s": t_search,
             "contact_search_share": t_search / t_all,
@@ -346,7 +353,7 @@ def print_report(r):
             f"{v['rms_deg']:.2f}°" for k, v in s.items()))
     if "profile" in r:
         p = r["profile"]
-        print(f"profile ({p['pairs']} contact pairs): force evaluation "
+        print(f"profile, CPU on 1 thread ({p['pairs']} contact pairs): force evaluation "
               f"{1e3 * p['force_evaluation_s']:.2f} ms (elements "
               f"{1e3 * p['element_forces_s']:.2f} ms), contact search "
               f"{1e3 * p['contact_search_s']:.3f} ms = "
