@@ -4,7 +4,8 @@ Runs the scene (or reads a finished run with ``--from DIR``) and prints: the pun
 the draw-in of the flange edge along 0° (edge midpoints) and 45° (corners), the largest
 shear angle and where, the kinetic / internal energy ratio, the energy balance and the
 symmetry error of the shear-angle field under the geometry's mirrors x ↔ −x and y ↔ −y
-(the signed shear angle changes sign under a mirror) and, for its magnitude only, under
+(the signed shear angle changes sign under a mirror), their product (x, y) ↔ (−x, −y)
+and, for its magnitude only, under
 x ↔ y (the swap turns [0/90/90/0] into [90/0/0/90], the same stack as a membrane).
 Writes to the output folder, besides the run's own files: ``hemisphere_shear.png``
 (shear angle of the top ply, top view of the formed part), ``hemisphere_draw_in.png``
@@ -109,11 +110,13 @@ def mirror_index(c, transform):
 def symmetry_errors(c_ref, gamma):
     """Symmetry errors of a shear-angle field on elements with reference centroids
     c_ref (m, 2): max |γ(e) − s γ(mirror e)| over max |γ|, for x ↔ −x and y ↔ −y
-    (s = −1: the signed angle flips) and |γ| under x ↔ y."""
+    (s = −1: the signed angle flips), their product (x, y) ↔ (−x, −y) (s = +1) and |γ|
+    under x ↔ y."""
     scale = max(float(np.abs(gamma).max()), 1e-12)
     out = {}
     maps = {"x_-x": (lambda c: c * [-1.0, 1.0], -1.0),
             "y_-y": (lambda c: c * [1.0, -1.0], -1.0),
+            "rotation_180": (lambda c: -c, 1.0),
             "x_y_magnitude": (lambda c: c[:, ::-1], None)}
     for name, (tr, s) in maps.items():
         j, dist = mirror_index(c_ref, tr)
@@ -173,6 +176,11 @@ def analyse(out_dir):
     sym = {f"ply{q + 1}": symmetry_errors(c0[ply == q, :2], gamma[ply == q])
            for q in np.unique(ply)}
     comp = fm.get("contact_compliance", {})
+    # the largest kinetic / internal ratio over the draw (after its first quarter, where
+    # both are small): a snap-through shows here, not in the final ratio
+    ek, ei = hist["forming.energy_kinetic"], hist["forming.energy_internal"]
+    late = (hist["t"] >= 0.25 * hist["t"][-1]) & (ei > 0)
+    i_max = int(np.argmax(np.where(late, ek / np.where(ei > 0, ei, 1.0), -1.0)))
     report = {
         "elements": int(len(cells)), "nodes": int(len(p0)), "status": summ["status"],
         "t": summ["t"], "wall_time_s": summ["wall_time_s"],
@@ -188,6 +196,8 @@ def analyse(out_dir):
         "shear_max_at_current_xyz_mm": [float(v) for v in c_top1[k]],
         "shear_max_all_plies_deg": float(np.abs(gamma).max()),
         "kinetic_internal_ratio": fm.get("kinetic_internal_ratio"),
+        "kinetic_internal_ratio_max": float(ek[i_max] / ei[i_max]) if late.any() else None,
+        "kinetic_internal_ratio_max_at_s": float(hist["t"][i_max]),
         "energies_mJ": e,
         "energy_balance_error_mJ": fm.get("energy_balance_error"),
         "energy_balance_error_relative": fm.get("energy_balance_error_relative"),
@@ -341,7 +351,10 @@ def print_report(r):
     print(f"energies (mJ): external {e['external_work']:.1f}, internal {e['internal']:.1f}, "
           f"hourglass {e['hourglass']:.1f}, contact+friction {e['contact']:.1f}, damping "
           f"{e['damping']:.1f}, kinetic {e['kinetic']:.2f}")
-    print(f"kinetic/internal {r['kinetic_internal_ratio']:.4f}; energy balance error "
+    if r["kinetic_internal_ratio_max"] is not None:
+        print(f"kinetic/internal largest {r['kinetic_internal_ratio_max']:.3f} at t = "
+              f"{r['kinetic_internal_ratio_max_at_s']:g} s (history samples)")
+    print(f"kinetic/internal at the end {r['kinetic_internal_ratio']:.4f}; energy balance error "
           f"{r['energy_balance_error_mJ']:.3g} mJ = "
           f"{100 * r['energy_balance_error_relative']:.4f} % of the external work; "
           f"hourglass {100 * r['hourglass_over_external']:.1f} % of it")
