@@ -176,10 +176,11 @@ def analyse(out_dir):
     sym = {f"ply{q + 1}": symmetry_errors(c0[ply == q, :2], gamma[ply == q])
            for q in np.unique(ply)}
     comp = fm.get("contact_compliance", {})
-    # the largest kinetic / internal ratio over the draw (after its first quarter, where
-    # both are small): a snap-through shows here, not in the final ratio
+    # the largest kinetic / internal ratio over the draw, once the internal energy has
+    # reached a tenth of its largest value (before, both are small): a snap-through
+    # shows here, not in the final ratio
     ek, ei = hist["forming.energy_kinetic"], hist["forming.energy_internal"]
-    late = (hist["t"] >= 0.25 * hist["t"][-1]) & (ei > 0)
+    late = (ei >= 0.1 * ei.max()) & (ei > 0)
     i_max = int(np.argmax(np.where(late, ek / np.where(ei > 0, ei, 1.0), -1.0)))
     report = {
         "elements": int(len(cells)), "nodes": int(len(p0)), "status": summ["status"],
