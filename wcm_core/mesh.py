@@ -342,7 +342,8 @@ def stack_mesh(size, elements, thickness, angles=0.0, elements_through=1, origin
 
 
 def select_nodes(points, box=None, cylinder=None, sphere=None, tol=1e-9):
-    """Node ids inside a box ``[[lo], [hi]]``, a z-axis cylinder or a sphere."""
+    """Node ids inside a box ``[[lo], [hi]]``, a z-axis cylinder (outside it with
+    ``outside`` true) or a sphere."""
     p = np.asarray(points)
     mask = np.ones(len(p), dtype=bool)
     if box is not None:
@@ -351,7 +352,8 @@ def select_nodes(points, box=None, cylinder=None, sphere=None, tol=1e-9):
     if cylinder is not None:
         c = np.asarray(cylinder["center"], float)
         r = np.hypot(p[:, 0] - c[0], p[:, 1] - c[1])
-        mask &= r <= cylinder["radius"] + tol
+        inside = r <= cylinder["radius"] + tol
+        mask &= ~inside if cylinder.get("outside") else inside
     if sphere is not None:
         c = np.asarray(sphere["center"], float)
         mask &= np.linalg.norm(p - c, axis=1) <= sphere["radius"] + tol

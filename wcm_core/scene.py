@@ -130,7 +130,9 @@ MESH = Section({
         "box": Vector(6, None, "[xmin, ymin, zmin, xmax, ymax, zmax].", "mm"),
         "cylinder": Section({"center": Vector(2, doc="Axis position [x, y] (axis along z).",
                                               units="mm"),
-                             "radius": Float(doc="Radius.", units="mm", gt=0)},
+                             "radius": Float(doc="Radius.", units="mm", gt=0),
+                             "outside": Bool(False, "Select the nodes outside the "
+                                             "cylinder instead (a ring or a flange).")},
                             "Cylinder along z.", optional=True),
         "sphere": Section({"center": Vector(3, doc="Centre.", units="mm"),
                            "radius": Float(doc="Radius.", units="mm", gt=0)},

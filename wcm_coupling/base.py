@@ -333,12 +333,39 @@ class TwoWayCoupling(CouplingScheme):
         contact; it never loses a face in a saturated stack (a threshold at "filled",
         fill ≥ 1 − 1e-9, did: vent nodes dipping below it switched faces on the squeeze
         strip and its strong sub-iterations ran away).
+
+        A shaped tool (``kind`` other than ``"plane"``: sphere, cylinder, die, mesh) covers
+        only part of its side, so there the faces are further restricted to those whose
+        four nodes touched a tool at the step start (``contact_pressure`` > 0, frozen by
+        :meth:`publish_held`): elsewhere the stack's surface faces no tool, the resin's
+        pressure acts on the skeleton, and a held contact would pull the free surface
+        onto the distant tool (the pre-infiltrated hemisphere inverted an element after
+        5 explicit steps so).
         """
         fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
-        if fill is None:
-            return dict(self.tool_faces)
-        wet = np.asarray(fill) > 0.0
-        return {n: f[np.any(wet[f], axis=1)] for n, f in self.tool_faces.items()}
+        wet = None if fill is None else np.asarray(fill) > 0.0
+        shaped = {t["name"] for t in self.tools() if t.get("kind", "plane") != "plane"}
+        touch = getattr(self, "_touching", None)
+        if touch is None and shaped:   # not frozen (a scheme without publish_held): now
+            touch = self._touch_now()
+        out = {}
+        for n, f in self.tool_faces.items():
+            keep = np.ones(len(f), dtype=bool) if wet is None else np.any(wet[f], axis=1)
+            if n in shaped:
+                keep &= np.all(touch[f], axis=1)
+            out[n] = f[keep]
+        return out
+
+    def _touch_now(self):
+        """Nodes (n,) bool touching a tool now (``contact_pressure`` > 0)."""
+        reg = self.registry
+        cp = reg.get("contact_pressure") if reg.has("contact_pressure") else None
+        return np.zeros(self.mesh.n_nodes, dtype=bool) if cp is None else np.asarray(cp) > 0.0
+
+    def freeze_touching(self):
+        """Keep the nodes touching a tool now for :meth:`contact_faces` of the shaped
+        tools, until the next step start."""
+        self._touching = self._touch_now()
 
     def loaded_faces(self):
         """Faces where the resin presses on something outside the skeleton: the wetted
@@ -355,6 +382,7 @@ class TwoWayCoupling(CouplingScheme):
         that nothing fills: the contact holds it (suction), else a gap would open for
         free and the resin, pressing on the tool, would no longer push the stack back
         (the strong scheme's sub-iterations then ran away on the squeeze strip)."""
+        self.freeze_touching()
         held = np.zeros(self.mesh.n_nodes)
         for faces in self.contact_faces().values():
             held[faces.ravel()] = 1.0
