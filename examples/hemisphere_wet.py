@@ -88,7 +88,8 @@ def read_history(out_dir):
     """history.csv as a dict of column → float array."""
     with open(os.path.join(out_dir, "history.csv")) as fh:
         rows = list(csv.DictReader(fh))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows])
+            for k in rows[0]}     # a column a submodel did not write at a row is empty
 
 
 def resin_balance(h):
@@ -140,7 +141,7 @@ def report(wet_dir, dry_dir, u_wet, u_dry, x0, timing=None):
         summ = json.load(fh)
     coup = summ.get("coupling", {})
     rep = {"resin_balance": bal, "resin_vented_mm3": vented, "resin_initial_mm3": v0,
-           "punch_stroke_mm": float(-h["forming.punch.displacement"][-1]),
+           "punch_stroke_mm": float(abs(h["forming.punch.displacement"][-1])),
            "pressure_max_MPa": float(h["flow.pressure_max"].max()),
            "reactions_N": split, "flange_shift_mm": shift,
            "coupling": {k: coup.get(k) for k in ("iterations", "max_iterations",

@@ -335,12 +335,14 @@ class TwoWayCoupling(CouplingScheme):
         strip and its strong sub-iterations ran away).
 
         A shaped tool (``kind`` other than ``"plane"``: sphere, cylinder, die, mesh) covers
-        only part of its side, so there the faces are further restricted to those whose
-        four nodes touched a tool at the step start (``contact_pressure`` > 0, frozen by
+        only part of its side, so there the faces are further restricted to those with a
+        node that touched a tool at the step start (``contact_pressure`` > 0, frozen by
         :meth:`publish_held`): elsewhere the stack's surface faces no tool, the resin's
         pressure acts on the skeleton, and a held contact would pull the free surface
         onto the distant tool (the pre-infiltrated hemisphere inverted an element after
-        5 explicit steps so).
+        5 explicit steps so). "A node", not "all four": on a coarse mesh whose contact
+        chatters (explicit, mass-scaled) all four corners of a face under the punch
+        rarely touched at once, and the punch got no resin force at any step.
         """
         fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
         wet = None if fill is None else np.asarray(fill) > 0.0
@@ -352,7 +354,7 @@ class TwoWayCoupling(CouplingScheme):
         for n, f in self.tool_faces.items():
             keep = np.ones(len(f), dtype=bool) if wet is None else np.any(wet[f], axis=1)
             if n in shaped:
-                keep &= np.all(touch[f], axis=1)
+                keep &= np.any(touch[f], axis=1)
             out[n] = f[keep]
         return out
 
@@ -381,11 +383,16 @@ class TwoWayCoupling(CouplingScheme):
         through a tool's side), so the stack cannot leave the tool there without a gap
         that nothing fills: the contact holds it (suction), else a gap would open for
         free and the resin, pressing on the tool, would no longer push the stack back
-        (the strong scheme's sub-iterations then ran away on the squeeze strip)."""
+        (the strong scheme's sub-iterations then ran away on the squeeze strip).
+        On a shaped tool's faces only the nodes that touch are held: a face's other
+        corners may lie far from a curved tool (the coarse hemisphere inverted an element
+        when they were pulled onto the sphere)."""
         self.freeze_touching()
         held = np.zeros(self.mesh.n_nodes)
-        for faces in self.contact_faces().values():
-            held[faces.ravel()] = 1.0
+        shaped = {t["name"] for t in self.tools() if t.get("kind", "plane") != "plane"}
+        for name, faces in self.contact_faces().items():
+            nodes = faces.ravel()
+            held[nodes[self._touching[nodes]] if name in shaped else nodes] = 1.0
         film = self.registry.get("film_thickness") if self.registry.has(
             "film_thickness") else None
         if film is not None:   # a resin film fills the gap there: the stack may leave the tool
