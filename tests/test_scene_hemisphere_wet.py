@@ -72,10 +72,14 @@ def test_fluid_part_is_the_pressure_on_the_touched_faces(run):
 
 def test_resin_pushes_the_punch_back_while_it_closes(run):
     _, h = run
-    touching = h["forming.punch.force_z"] < 0.0      # the punch presses on the stack
-    fl = h["coupling.punch.fluid_force_z"][touching]
-    assert touching.sum() >= 3
-    assert np.all(fl < 0.0)     # the resin's force on the stack is downward: it resists
+    # the resin's load goes to the faces the punch touched at the step start, so the
+    # steps that count are those with contact at both ends (the punch pressing down)
+    touching = h["forming.punch.force_z"] < 0.0
+    held = touching[1:] & touching[:-1]
+    fl = h["coupling.punch.fluid_force_z"]
+    assert held.sum() >= 3
+    assert np.all(fl[1:][held] < 0.0)   # downward on the stack: the resin resists the punch
+    assert np.all(fl <= 0.0)            # and never pulls it in
 
 
 def test_free_top_surface_is_not_pulled_to_the_tools(run):
