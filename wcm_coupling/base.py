@@ -333,12 +333,41 @@ class TwoWayCoupling(CouplingScheme):
         contact; it never loses a face in a saturated stack (a threshold at "filled",
         fill ≥ 1 − 1e-9, did: vent nodes dipping below it switched faces on the squeeze
         strip and its strong sub-iterations ran away).
+
+        A shaped tool (``kind`` other than ``"plane"``: sphere, cylinder, die, mesh) covers
+        only part of its side, so there the faces are further restricted to those with a
+        node that touched a tool at the step start (``contact_pressure`` > 0, frozen by
+        :meth:`publish_held`): elsewhere the stack's surface faces no tool, the resin's
+        pressure acts on the skeleton, and a held contact would pull the free surface
+        onto the distant tool (the pre-infiltrated hemisphere inverted an element after
+        5 explicit steps so). "A node", not "all four": on a coarse mesh whose contact
+        chatters (explicit, mass-scaled) all four corners of a face under the punch
+        rarely touched at once, and the punch got no resin force at any step.
         """
         fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
-        if fill is None:
-            return dict(self.tool_faces)
-        wet = np.asarray(fill) > 0.0
-        return {n: f[np.any(wet[f], axis=1)] for n, f in self.tool_faces.items()}
+        wet = None if fill is None else np.asarray(fill) > 0.0
+        shaped = {t["name"] for t in self.tools() if t.get("kind", "plane") != "plane"}
+        touch = getattr(self, "_touching", None)
+        if touch is None and shaped:   # not frozen (a scheme without publish_held): now
+            touch = self._touch_now()
+        out = {}
+        for n, f in self.tool_faces.items():
+            keep = np.ones(len(f), dtype=bool) if wet is None else np.any(wet[f], axis=1)
+            if n in shaped:
+                keep &= np.any(touch[f], axis=1)
+            out[n] = f[keep]
+        return out
+
+    def _touch_now(self):
+        """Nodes (n,) bool touching a tool now (``contact_pressure`` > 0)."""
+        reg = self.registry
+        cp = reg.get("contact_pressure") if reg.has("contact_pressure") else None
+        return np.zeros(self.mesh.n_nodes, dtype=bool) if cp is None else np.asarray(cp) > 0.0
+
+    def freeze_touching(self):
+        """Keep the nodes touching a tool now for :meth:`contact_faces` of the shaped
+        tools, until the next step start."""
+        self._touching = self._touch_now()
 
     def loaded_faces(self):
         """Faces where the resin presses on something outside the skeleton: the wetted
@@ -354,10 +383,16 @@ class TwoWayCoupling(CouplingScheme):
         through a tool's side), so the stack cannot leave the tool there without a gap
         that nothing fills: the contact holds it (suction), else a gap would open for
         free and the resin, pressing on the tool, would no longer push the stack back
-        (the strong scheme's sub-iterations then ran away on the squeeze strip)."""
+        (the strong scheme's sub-iterations then ran away on the squeeze strip).
+        On a shaped tool's faces only the nodes that touch are held: a face's other
+        corners may lie far from a curved tool (the coarse hemisphere inverted an element
+        when they were pulled onto the sphere)."""
+        self.freeze_touching()
         held = np.zeros(self.mesh.n_nodes)
-        for faces in self.contact_faces().values():
-            held[faces.ravel()] = 1.0
+        shaped = {t["name"] for t in self.tools() if t.get("kind", "plane") != "plane"}
+        for name, faces in self.contact_faces().items():
+            nodes = faces.ravel()
+            held[nodes[self._touching[nodes]] if name in shaped else nodes] = 1.0
         film = self.registry.get("film_thickness") if self.registry.has(
             "film_thickness") else None
         if film is not None:   # a resin film fills the gap there: the stack may leave the tool
