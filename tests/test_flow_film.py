@@ -181,7 +181,8 @@ def test_resin_conserved_across_film_and_stack_with_a_moving_front():
 
 
 def test_film_geometry_jacobian_against_central_differences():
-    """The film's part of ∂(A p + s − b)/∂x (thickness through the gap) is exact."""
+    """The film's part of ∂(A p + s − b)/∂x (thickness through the gap, and the metric of
+    the moving surface: the nodes move in plane too) is exact."""
     sc = rigid_stack_scene({"gap": [[0.0, 0.3], [1.0, 0.2]]},
                            {"permeability": {"law": "constant", "K1": 1e-6},
                             "initial_fill": ["all"], "vents": ["left"]}, step=0.1)
@@ -202,11 +203,12 @@ def test_film_geometry_jacobian_against_central_differences():
 
     residual(x0)
     H = flow.geometry_jacobian(t, dt, p)
-    dx = rng.normal(size=x0.shape) * 1e-6
-    dx[:, :2] = 0.0                                  # the film sees the normal motion
-    fd = (residual(x0 + dx) - residual(x0 - dx)) / 2.0
+    for moved in ((2,), (0, 1), (0, 1, 2)):       # normal, in-plane, both
+        dx = np.zeros_like(x0)
+        dx[:, moved] = rng.normal(size=(len(x0), len(moved))) * 1e-6
+        fd = (residual(x0 + dx) - residual(x0 - dx)) / 2.0
+        assert np.abs(H @ dx.ravel() - fd).max() < 1e-6 * np.abs(fd).max(), moved
     reg.write("coordinates", x0)
-    assert np.abs(H @ dx.ravel() - fd).max() < 1e-6 * np.abs(fd).max()
 
 
 def test_a_scene_without_film_has_no_film_fields_or_columns():

@@ -140,6 +140,44 @@ class FilmOperator:
         ke += np.einsum("kq,qa,qb->kab", jac / step, self._n, self._n)
         return sp.csr_matrix((ke.ravel(), (self._rows, self._cols)), shape=(self.n, self.n))
 
+    def metric_jacobian(self, x, h, mu, p, step):
+        """∂(C p + V/Δt)/∂x (n × 3n CSR) at fixed nodal thickness: how the film's flux and
+        volume rate change when the surface's nodes move (in plane: the metric; along the
+        normal: the tilt of the quads). Node-major columns (3 b + i).
+
+        With the covariant tangents a_j = Σ_b ∂N_b/∂ξ_j x_b, G = [a_j · a_l], J = √det G
+        and the surface gradients ∇_s N_b = Σ_j ∂N_b/∂ξ_j (G⁻¹ a)_j:
+
+            ∂J/∂x_bi = J (∇_s N_b)_i,
+            ∂G_jl/∂x_bi = ∂N_b/∂ξ_j a_li + a_ji ∂N_b/∂ξ_l,
+            ∂(J G⁻¹)/∂x_bi = J ((∇_s N_b)_i G⁻¹ − G⁻¹ ∂G G⁻¹),
+
+        so ∂(C p)_a/∂x_bi = Σ_q k_q ∂N_a/∂ξ · ∂(J G⁻¹) ∂p/∂ξ (k = h³/(12 μ)) and
+        ∂V_a/∂x_bi = Σ_q N_a h_q J (∇_s N_b)_i.
+        """
+        X = np.asarray(x, dtype=float)[self.quads]                 # (k, 4, 3)
+        dn, nq = self._dn, self._n
+        a = np.einsum("qaj,kai->kqji", dn, X)                      # (k, q, 2, 3)
+        inv, jac = self._metric(x)
+        acon = np.einsum("kqjl,kqli->kqji", inv, a)                # contravariant tangents
+        gs = np.einsum("qbj,kqji->kqbi", dn, acon)                 # ∇_s N_b (k, q, 4, 3)
+        # ∂G_jl/∂x_bi (k, q, b, i, j, l)
+        dg = (np.einsum("qbj,kqli->kqbijl", dn, a)
+              + np.einsum("kqji,qbl->kqbijl", a, dn))
+        dS = jac[..., None, None, None, None] * (
+            gs[..., None, None] * inv[:, :, None, None]
+            - np.einsum("kqjm,kqbimn,kqnl->kqbijl", inv, dg, inv))
+        hq = (nq @ np.asarray(h, dtype=float)[self.quads].T).T              # (k, q)
+        pe = np.asarray(p, dtype=float)[self.quads]
+        gp = np.einsum("qbl,kb->kql", dn, pe)                                # ∂p/∂ξ
+        kq = hq**3 / (12.0 * mu)
+        ke = np.einsum("kq,qaj,kqbijl,kql->kabi", kq, dn, dS, gp)
+        ke += np.einsum("qa,kq,kqbi->kabi", nq, hq * jac / step, gs)
+        rows = np.broadcast_to(self.quads[:, :, None, None], ke.shape).ravel()
+        cols = (3 * self.quads[:, None, :, None] + np.arange(3)).astype(np.int64)
+        cols = np.broadcast_to(cols, ke.shape).ravel()
+        return sp.csr_matrix((ke.ravel(), (rows, cols)), shape=(self.n, 3 * self.n))
+
     def surface_gradient(self, x, p):
         """∇_s p at each quad's centre (k, 3), MPa/mm."""
         n0, dn0 = _shape(np.zeros((1, 2)))

@@ -151,7 +151,7 @@ class FilmModel:
         return out
 
     def geometry_jacobian(self, x, t, p, step):
-        """∂(C p + V/Δt)/∂x (n × 3n CSR) through the thickness h(gap(x)):
+        """∂(C p + V/Δt)/∂x (n × 3n CSR) through the thickness h(gap(x)) and the metric:
         the film's part of the flow's :meth:`~wcm_flow.submodel.FlowSubmodel.geometry_jacobian`
         (the source's film volume included, since the skeleton's pore-volume block does
         not know it)."""
@@ -165,7 +165,10 @@ class FilmModel:
         rows = np.repeat(J.row, 3)
         cols = (3 * J.col[:, None] + np.arange(3)).ravel()
         vals = (J.data[:, None] * dh[J.col]).ravel()
-        return sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * n))
+        Hh = sp.csr_matrix((vals, (rows, cols)), shape=(n, 3 * n))
+        # and through the metric (the surface's nodes moving at fixed h): without it the
+        # disc pool's Newton converged linearly at 1.5 %/iteration and stalled
+        return Hh + self.op.metric_jacobian(x, h, self.mu, p, step)
 
     def pool_resin(self, x, capacity):
         """Resin volume (n,) of the pools at t = 0, by area over their footprints.
