@@ -11,18 +11,24 @@ Runs the scene and plots, from its history,
   on the punch (the film's ∫ p da).
 
 ``--fast K`` adds the same scene closed K times faster (times scaled to the closing).
+``--shape disc`` (or ``strip3d``) runs the 3D quarter model instead (25 × 25 mm,
+symmetry at x = 0 and y = 0, vents along the bottom edges of both walls, 12 × 12 × 6
+elements, Δt = 0.2 s): a disc pool of the strip's volume (625 mm³ in the quarter) and
+thickness (5 mm), radius 12.6 mm, or the strip over x ≤ 5 mm across the full width.
 Prints the numbers docs/flow.md quotes: time to impregnation (stack filled fraction
 ≥ 0.999), peak film pressure and its position, the resin balance, the run time.
 
-    python examples/wcm_pool.py [--out out/wcm_pool] [--quick] [--fast K]
+    python examples/wcm_pool.py [--out out/wcm_pool] [--quick] [--fast K] [--shape S]
 
-``--quick``: a coarse mesh (12 elements along x) and the first 12 s (what the tests run).
+``--quick``: a coarse mesh (12 elements along x; 3D: 6 × 6) and the first 12 s (what the
+tests run).
 ParaView: OUT/base/result.pvd, colour by ``fill_factor``, ``pressure`` or
 ``film_thickness``.
 """
 
 import argparse
 import copy
+import math
 import os
 import time
 
@@ -36,8 +42,35 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 COLORS = {"base": "tab:blue", "fast": "tab:red"}
 
 
-def load(quick=False, fast=1.0):
-    """The scene of examples/wcm_pool.toml (coarse with ``quick``, closed ``fast``× faster)."""
+TOP = 3.3            # stack top (mm)
+#: the 3D quarter model's disc: the strip's 625 mm³ (5 mm over x ≤ 5 mm, y ≤ 25 mm) laid
+#: 5 mm thick
+DISC_RADIUS = math.sqrt(4 * 625.0 / 5.0 / math.pi)
+
+
+def quarter(sc, shape, quick=False):
+    """Turn the plane-strain scene ``sc`` into the 3D quarter model (module doc) with a
+    ``"disc"`` or ``"strip3d"`` pool (in place; returns sc)."""
+    sc["mesh"]["size"] = [25.0, 25.0]
+    sc["mesh"]["elements"] = [6, 6] if quick else [12, 12]
+    sc["mesh"]["sets"] = {"outlet": {"box": [24.9, -0.1, -0.1, 25.1, 25.1, 0.1]},
+                          "outlet2": {"box": [-0.1, 24.9, -0.1, 25.1, 25.1, 0.1]}}
+    sc["flow"]["vents"] = ["outlet", "outlet2"]
+    sc["flow"]["front_probes"] = []
+    sc["time"]["step"] = 0.2
+    film = sc["flow"]["film"]
+    if shape == "disc":
+        film["pools"] = [{"centre": [0.0, 0.0, TOP], "radius": DISC_RADIUS,
+                          "volume": 625.0}]
+    else:
+        film["pools"] = [{"centre": [0.0, 0.0, TOP], "half_size": [5.0, 25.0],
+                          "volume": 625.0}]
+    return sc
+
+
+def load(quick=False, fast=1.0, shape="strip"):
+    """The scene of examples/wcm_pool.toml (coarse with ``quick``, closed ``fast``× faster,
+    ``shape`` "disc" or "strip3d": the 3D quarter model)."""
     with open(os.path.join(HERE, "wcm_pool.toml"), "rb") as fh:
         sc = tomllib.load(fh)
     if quick:
@@ -45,6 +78,8 @@ def load(quick=False, fast=1.0):
         sc["time"]["end"] = 12.0
         sc["time"]["step"] = 0.2
         sc["flow"]["front_probes"] = [dict(p, n=101) for p in sc["flow"]["front_probes"]]
+    if shape != "strip":
+        quarter(sc, shape, quick)
     if fast != 1.0:
         punch = sc["tools"][0]
         punch["velocity"] = [[t / fast, [v * fast for v in vel]]
@@ -62,27 +97,29 @@ def stack_fill(sim):
     return float(resin.sum() / pore.sum())
 
 
-def bottom_front(sim):
-    """Porous front on the bottom face: the farthest bottom node (in x) with f ≥ 1/2
-    (−1: none yet)."""
+def bottom_front(sim, radial=False):
+    """Porous front on the bottom face: the farthest bottom node (in x; ``radial``: from
+    the z axis) with f ≥ 1/2 (−1: none yet)."""
     x = sim.mesh.points
     f = np.asarray(sim.registry.read("fill_factor"))
     wet = np.isclose(x[:, 2], x[:, 2].min()) & (f >= 0.5)
-    return float(x[wet, 0].max()) if wet.any() else -1.0
+    r = np.hypot(x[:, 0], x[:, 1]) if radial else x[:, 0]
+    return float(r[wet].max()) if wet.any() else -1.0
 
 
 def depth_front(sim, x0):
-    """Depth (mm, current geometry) of the porous front below the top at x = x0: the
-    lowest node of that column with f ≥ 1/2."""
+    """Depth (mm, current geometry) of the porous front below the top at x = x0 (the
+    node column at y = 0 nearest to it): the lowest node of that column with f ≥ 1/2."""
     X = sim.mesh.points
-    col = np.isclose(X[:, 0], x0) & np.isclose(X[:, 1], 0.0)
+    xs = X[np.isclose(X[:, 1], 0.0), 0]
+    col = np.isclose(X[:, 0], xs[np.argmin(np.abs(xs - x0))]) & np.isclose(X[:, 1], 0.0)
     x = np.asarray(sim.registry.read("coordinates"))[col]
     f = np.asarray(sim.registry.read("fill_factor"))[col]
     wet = f >= 0.5
     return float(x[:, 2].max() - x[wet, 2].min()) if wet.any() else 0.0
 
 
-def run(sc, out):
+def run(sc, out, radial=False):
     """Run step by step; return the history columns the plots need (dict of arrays)."""
     sim = wcm_core.Simulation(sc, out_dir=out, progress=True)
     flow = next(s for s in sim.submodels if s.section == "flow")
@@ -94,7 +131,8 @@ def run(sc, out):
             failed = str(exc)
             break
         d = flow.diagnostics()
-        rows.append((sim.t, d["film.front0"], bottom_front(sim), depth_front(sim, 0.0),
+        rows.append((sim.t, d["film.front0"], bottom_front(sim, radial),
+                     depth_front(sim, 0.0),
                      depth_front(sim, 20.0),
                      stack_fill(sim), d["film.pressure_max"], d["film.peak_x"],
                      d["film.force"], d["film.thickness_min"], d["balance_error"]))
@@ -145,7 +183,7 @@ def plot(cases, out, t_close):
         b.plot(h["t"] / s, h["depth20"], color=c, lw=lw, ls="--", label=f"{name}: x = 20 mm")
         c3.plot(h["t"] / s, h["stack_fill"], color=c, lw=lw, label=name)
     a.set_xlabel("t / closing time (1)")
-    a.set_ylabel("film front x on the top surface (mm)")
+    a.set_ylabel("film front on the top surface, from the pool centre (mm)")
     a.legend(fontsize=8)
     b.set_xlabel("t / closing time (1)")
     b.set_ylabel("porous front depth below the top (mm)")
@@ -178,15 +216,24 @@ def main(argv=None):
     ap.add_argument("--out", default=os.path.join("out", "wcm_pool"))
     ap.add_argument("--quick", action="store_true", help="coarse mesh, first 12 s")
     ap.add_argument("--fast", type=float, default=None, help="also close K times faster")
+    ap.add_argument("--shape", choices=("strip", "disc", "strip3d"), default="strip",
+                    help="the plane-strain strip, or the 3D quarter model's disc or strip")
+    ap.add_argument("--only-fast", action="store_true", help="run the faster closing only")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     cases, t_close = {}, {}
     variants = {"base": 1.0} | ({"fast": args.fast} if args.fast else {})
+    if args.only_fast:
+        variants.pop("base")
     for name, k in variants.items():
-        sc = load(args.quick, k)
+        sc = load(args.quick, k, args.shape)
         if args.quick:
             sc["output"] = {"vtu": False, "plots": False}
-        cases[name] = run(copy.deepcopy(sc), os.path.join(args.out, name))
+        cases[name] = run(copy.deepcopy(sc), os.path.join(args.out, name),
+                          radial=args.shape == "disc")
+        np.savez(os.path.join(args.out, f"{name}.npz"), **{
+            k: v for k, v in cases[name].items() if k != "failed"},
+            failed="" if cases[name]["failed"] is None else cases[name]["failed"])
         t_close[name] = 22.7 / k
         report(name, cases[name])
     plot(cases, args.out, t_close)

@@ -66,3 +66,54 @@ def test_film_sees_the_punch_where_the_forming_moves_it(pool_run):
     rows, hist = pool_run
     z = np.array([r["plane_z"] for r in rows])
     assert np.allclose(z, 8.3 - hist["forming.punch.displacement"][1:], rtol=0, atol=1e-9)
+
+
+def test_udncf_fiber_switch_blend_is_c1_and_exact_outside():
+    """``E1_transition`` = δ (what the pool scene sets): S11 = E1c e below 0, E1t e above
+    δ, and in between a cubic whose value and slope meet both branches."""
+    from wcm_core.schema import validate
+    from wcm_forming.law_kernels import membrane_stress
+    from wcm_forming.materials import UDNCF
+
+    law = UDNCF(validate(UDNCF.parameters, {"E1_transition": 1e-4}))
+    kind, row = law.kernel_row()
+    E1t, E1c, d = law.params["E1_tension"], law.params["E1_compression"], 1e-4
+    rows = row[None, :]
+
+    def s11(e):   # the kernel's Python source (the compiled one is the same code)
+        return membrane_stress.py_func(kind, rows, 0, e, 0.0, 0.0, 0.0, 0.0, 0.0)[0]
+
+    for e in (-1e-3, -1e-6, 0.0, d, 1.5 * d, 1e-2):      # the law itself outside (0, δ)
+        assert s11(e) == pytest.approx((E1t if e >= d else E1c) * e, rel=1e-12, abs=1e-18)
+    eps = 1e-9 * d
+    for e0, left, right in ((0.0, E1c, E1c), (d, E1t, E1t)):  # C¹ at both ends
+        assert (s11(e0) - s11(e0 - eps)) / eps == pytest.approx(left, rel=1e-4)
+        assert (s11(e0 + eps) - s11(e0)) / eps == pytest.approx(right, rel=1e-4)
+    e = np.linspace(0, d, 101)
+    s = np.array([s11(v) for v in e])
+    assert np.all(np.diff(s) > 0)                            # monotone in the band
+    # the blend stays between the two branches
+    assert np.all(s <= E1t * e + 1e-15) and np.all(s >= E1c * e - 1e-15)
+
+
+@pytest.mark.slow
+def test_disc_pool_runs_past_the_former_stall():
+    """The 3D quarter model with a disc pool (examples/wcm_pool.py --shape disc, 6 × 6 × 6)
+    stalled the monolithic Newton at t = 1.39 s (linear convergence at 1.5 %/iteration:
+    the film's metric term missing from the Jacobian and the fibers' tension/compression
+    switch inside the tangent's difference step); it now runs to t = 2.4 s in few
+    iterations, conserving resin."""
+    sc = wcm_pool.load(quick=True, shape="disc")
+    sc["output"] = {"vtu": False, "plots": False}
+    sc["time"]["end"] = 2.4
+    sim = wcm_core.Simulation(sc)
+    flow = next(s for s in sim.submodels if s.section == "flow")
+    worst = 0.0
+    while not sim.done:
+        sim.step()
+        worst = max(worst, abs(flow.diagnostics()["balance_error"]))
+    s = sim.scheme.summary()
+    sim.close()
+    assert sim.t == pytest.approx(2.4)
+    assert worst < 1e-10
+    assert s["cutbacks"] == 0 and s["max_iterations"] <= 8

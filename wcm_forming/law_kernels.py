@@ -196,11 +196,17 @@ def membrane_stress(kind, rows, k, e11, e22, e33, e12, e13, e23):
                 r0, r1, r2, abs(r3), abs(r4), abs(r5), r6, r7, r8)
     if kind == 3:       # udncf-hyperelastic (wcm_forming.ncf_law)
         return ncf_stress(rows, k, e11, e22, e12, e13, e23)
-    # udncf, r = E1t E1c E2 E2nl G12 G12nl G13 G23
+    # udncf, r = E1t E1c E2 E2nl G12 G12nl G13 G23 δ
     e1 = r0 if e11 >= 0.0 else r1
+    s1 = e1 * e11
+    d1 = max(r0, r1)
+    if 0.0 < e11 < r8:   # C¹ blend S11 = E1c e + (E1t − E1c) δ (2σ² − σ³), σ = e/δ
+        sg = e11 / r8
+        s1 = r1 * e11 + (r0 - r1) * r8 * sg * sg * (2.0 - sg)
+        d1 = max(d1, r1 + (r0 - r1) * sg * (4.0 - 3.0 * sg))
     g = 2 * e12
     # the stable step takes the stiffer branch: a fiber that is in compression now may
     # be in tension within the step (a compression-based step is 45× too long then)
-    return (e1 * e11, r2 * e22 + r3 * e22 ** 3, 0.0, r4 * g + r5 * g ** 3, 2 * r6 * e13,
-            2 * r7 * e23, max(r0, r1), r2 + 3 * r3 * e22 * e22, 0.0, 0.0, 0.0, 0.0,
+    return (s1, r2 * e22 + r3 * e22 ** 3, 0.0, r4 * g + r5 * g ** 3, 2 * r6 * e13,
+            2 * r7 * e23, d1, r2 + 3 * r3 * e22 * e22, 0.0, 0.0, 0.0, 0.0,
             r4 + 3 * r5 * g * g, r6, r7)

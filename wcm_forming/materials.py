@@ -22,7 +22,8 @@ Laws:
 - ``udncf``: a documented stand-in for the UD-NCF law of Schirmaier, Dörr, Henning and
   Kärger (2017), "A macroscopic approach to simulate the forming behaviour of stitched
   unidirectional non-crimp fabrics (UD-NCF)", whose parameters are not available. Fiber
-  direction S11 = E1t·E11 in tension, E1c·E11 in compression (buckling rovings);
+  direction S11 = E1t·E11 in tension, E1c·E11 in compression (buckling rovings;
+  ``E1_transition`` = δ > 0 blends them C¹ over 0 < E11 < δ);
   perpendicular S22 = E2·E22 + E2nl·E22³ (stitching, stiffening);
   in-plane shear S12 = G12·γ + G12nl·γ³ with γ = 2E12 (shear locking); soft
   out-of-plane shear S13 = G13·γ13, S23 = G23·γ23; no 33 term (the compaction law
@@ -48,7 +49,7 @@ KERNEL_KINDS = {
     KIND_ORTHOTROPIC: "orthotropic Saint Venant–Kirchhoff, row = (C11, C22, C33, C12, C13, "
                       "C23, G12, G13, G23)",
     KIND_UDNCF: "UD-NCF stand-in, row = (E1_tension, E1_compression, E2, E2_cubic, G12, "
-                "G12_cubic, G13, G23)",
+                "G12_cubic, G13, G23, E1_transition)",
     KIND_UDNCF_HYPERELASTIC: "UD-NCF draping law (wcm_forming.ncf_law), row = (E1_tension, "
                              "E1_compression, E2, E2_cubic, E2_compression, G12, G12_lock, "
                              "locking angle (rad), locking width (rad), G13, G23)",
@@ -184,13 +185,18 @@ class UDNCF(MembraneLaw):
                            "(placeholder).", "MPa", ge=0),
         "G13": Float(0.05, "Out-of-plane shear a–n (placeholder).", "MPa", gt=0),
         "G23": Float(0.05, "Out-of-plane shear b–n (placeholder).", "MPa", gt=0),
+        "E1_transition": Float(0.0, "Fiber strain over which the fiber modulus blends from "
+                               "compression to tension (C¹ cubic on 0 < E11 < width, the "
+                               "law exact outside); 0: the sharp switch at E11 = 0, on "
+                               "which an implicit Newton at fiber strains below ~1e-7 "
+                               "converges only linearly.", "1", ge=0),
     })
 
     def kernel_row(self):
         p = self.params
         row = np.zeros(N_PARAMS)
-        row[:8] = [p["E1_tension"], p["E1_compression"], p["E2"], p["E2_cubic"], p["G12"],
-                   p["G12_cubic"], p["G13"], p["G23"]]
+        row[:9] = [p["E1_tension"], p["E1_compression"], p["E2"], p["E2_cubic"], p["G12"],
+                   p["G12_cubic"], p["G13"], p["G23"], p["E1_transition"]]
         return self.kind, row
 
     def small_strain_stiffness(self):
