@@ -211,6 +211,34 @@ def plot(cases, out, t_close):
     plt.close(fig)
 
 
+def compare(files, out):
+    """Film front, porous front on the bottom and the filled fraction of several runs
+    against t / closing time (``files``: label → npz of :func:`main`)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
+    for (label, path), c in zip(files.items(), plt.rcParams["axes.prop_cycle"].by_key()["color"]):
+        h = dict(np.load(path))
+        s = float(h["t_close"]) if "t_close" in h else float(h["t"][-1])
+        axes[0].plot(h["t"] / s, h["film_front"], color=c, label=f"{label}: film (top)")
+        axes[0].plot(h["t"] / s, np.where(h["bottom_front"] < 0, np.nan, h["bottom_front"]),
+                     color=c, ls="--", label=f"{label}: porous front on the bottom")
+        axes[1].plot(h["t"] / s, h["stack_fill"], color=c, label=label)
+        axes[2].semilogy(h["t"] / s, np.maximum(h["p_max"], 1e-9), color=c, label=label)
+    axes[0].set_ylabel("front, distance from the pool centre (mm)")
+    axes[1].set_ylabel("filled fraction of the stack's pores (1)")
+    axes[2].set_ylabel("peak film pressure (MPa)")
+    for ax in axes:
+        ax.set_xlabel("t / closing time (1)")
+        ax.legend(fontsize=7)
+    fig.suptitle("Resin pool under a closing punch: film front and porous front")
+    fig.savefig(os.path.join(out, "wcm_pool_compare.png"), dpi=120)
+    plt.close(fig)
+    return files
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default=os.path.join("out", "wcm_pool"))
@@ -219,8 +247,13 @@ def main(argv=None):
     ap.add_argument("--shape", choices=("strip", "disc", "strip3d"), default="strip",
                     help="the plane-strain strip, or the 3D quarter model's disc or strip")
     ap.add_argument("--only-fast", action="store_true", help="run the faster closing only")
+    ap.add_argument("--compare", nargs="+", metavar="LABEL=NPZ",
+                    help="plot the fronts of earlier runs (OUT/base.npz, OUT/fast.npz) "
+                    "together into OUT/wcm_pool_compare.png and stop")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
+    if args.compare:
+        return compare(dict(c.split("=", 1) for c in args.compare), args.out)
     cases, t_close = {}, {}
     variants = {"base": 1.0} | ({"fast": args.fast} if args.fast else {})
     if args.only_fast:
@@ -233,7 +266,8 @@ def main(argv=None):
                           radial=args.shape == "disc")
         np.savez(os.path.join(args.out, f"{name}.npz"), **{
             k: v for k, v in cases[name].items() if k != "failed"},
-            failed="" if cases[name]["failed"] is None else cases[name]["failed"])
+            failed="" if cases[name]["failed"] is None else cases[name]["failed"],
+            t_close=22.7 / k)
         t_close[name] = 22.7 / k
         report(name, cases[name])
     plot(cases, args.out, t_close)
