@@ -19,6 +19,10 @@ Prints the numbers docs/flow.md quotes: time to impregnation (stack filled fract
 ≥ 0.999), peak film pressure and its position, the resin balance, the run time.
 
     python examples/wcm_pool.py [--out out/wcm_pool] [--quick] [--fast K] [--shape S]
+    python examples/wcm_pool.py --out OUT --compare disc=D/base.npz strip=S/base.npz ...
+
+Each run writes OUT/base.npz (OUT/fast.npz) with its history; ``--only-fast`` skips the
+base closing; ``--compare`` plots earlier runs' fronts together (OUT/wcm_pool_compare.png).
 
 ``--quick``: a coarse mesh (12 elements along x; 3D: 6 × 6) and the first 12 s (what the
 tests run).
