@@ -489,7 +489,10 @@ class MonolithicCoupling(TwoWayCoupling):
         self.flow.advance(t, dt)
         pf = np.asarray(reg.read("pressure"))
         p = cur["p"]
-        mismatch = float(np.abs(pf - p).max()) / max(float(np.abs(p).max()), 1e-300)
+        # relative to the larger of the two pressure maxima; 0 while both are zero (a
+        # stack not yet wetted), not the difference over a floor of 1e-300
+        scale = max(float(np.abs(p).max()), float(np.abs(pf).max()))
+        mismatch = float(np.abs(pf - p).max()) / scale if scale > 0.0 else 0.0
         self.stats["flow_mismatch"] = max(self.stats["flow_mismatch"], mismatch)
         self._last = {"iterations": k, "residual_skeleton": cur["rel"][0],
                       "residual_resin": cur["rel"][1], "dt": dt}
