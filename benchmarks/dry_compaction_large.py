@@ -11,7 +11,8 @@ the growth exponent of the CPU time per Newton iteration and per second of proce
 the unknowns is printed per solver (least squares on log–log).
 
 Usage: python benchmarks/dry_compaction_large.py [--end 0.3] [--elements 130]
-       [--solver auto] [--sizes 30 65 130 [--solvers auto superlu]] [--quick]
+       [--solver auto] [--smoother line_gauss_seidel]
+       [--sizes 30 65 130 [--solvers auto superlu]] [--quick]
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ def main(argv=None):
     ap.add_argument("--end", type=float, default=1.0, help="process time to run, s")
     ap.add_argument("--elements", type=int, default=None, help="elements per side")
     ap.add_argument("--solver", default=None, help="forming.implicit.solver")
+    ap.add_argument("--smoother", default=None, help="forming.implicit.amg.smoother")
     ap.add_argument("--quick", action="store_true", help="12 x 12 elements, 0.2 s (CI)")
     ap.add_argument("--sizes", type=int, nargs="+", help="elements per side, one process each")
     ap.add_argument("--solvers", nargs="+", default=["auto"], help="with --sizes")
@@ -54,6 +56,8 @@ def main(argv=None):
         sc["mesh"]["elements"] = [args.elements, args.elements]
     if args.solver:
         sc["forming"]["implicit"]["solver"] = args.solver
+    if args.smoother:
+        sc["forming"]["implicit"]["amg"] = {"smoother": args.smoother}
     sc["time"]["end"] = args.end
     t0 = time.perf_counter()
     sim = Simulation(sc)

@@ -17,6 +17,8 @@ compare within a table; the 1-minute load average is printed with every row).
                        pypardiso is not installed),
    - ``amg``           smoothed-aggregation CG, the hierarchy reused across Newton
                        iterations and load steps (the default above the crossover),
+   - ``amg-line``      the same with line Gauss–Seidel on the finest level
+                       (``amg.smoother = "line_gauss_seidel"``),
    - ``amg-smoothed``  the same with pyamg's smoothed prolongator
                        (``amg.prolongator = "smoothed"``),
    - ``amg-keep``      smoothed, and neither weak couplings dropped from the hierarchy
@@ -57,8 +59,8 @@ os.environ.setdefault("NUMBA_NUM_THREADS", "1")
 import child_runs  # noqa: E402  (benchmarks/child_runs.py, next to this script)
 import numpy as np  # noqa: E402
 
-SOLVERS = ("superlu", "superlu-mmd", "pardiso", "amg", "amg-smoothed", "amg-keep",
-           "amg-fresh")
+SOLVERS = ("superlu", "superlu-mmd", "pardiso", "amg", "amg-line", "amg-smoothed",
+           "amg-keep", "amg-fresh")
 
 
 def compaction_scene(n, solver):
@@ -123,6 +125,8 @@ def _patch(variant, fs):
         fs.solve = solve
     elif variant == "amg-smoothed":
         fs.amg.smooth = True
+    elif variant == "amg-line":
+        fs.amg.line = True
     elif variant == "amg-keep":
         fs.amg.drop = fs.amg.prune = 0.0
         fs.amg.smooth = True

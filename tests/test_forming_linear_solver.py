@@ -176,3 +176,38 @@ def test_dropping_weak_couplings_from_the_hierarchy_keeps_the_answer_and_helps_t
     B = laplace3d(12)
     assert ReusedAMG(1e-10, drop=1e-3).solve(B, b[:B.shape[0]])[1] == \
         ReusedAMG(1e-10).solve(B, b[:B.shape[0]])[1]
+
+
+def _anisotropic_laplacian(nx, ny, nz, strong):
+    """7-point Laplacian on an nx × ny × nz grid, x couplings ``strong`` times the others
+    (the fibre direction of a ply stack), Dirichlet on all sides."""
+    def t(n):
+        return sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n))
+
+    ex, ey, ez = sp.eye(nx), sp.eye(ny), sp.eye(nz)
+    return (strong * sp.kron(sp.kron(ez, ey), t(nx)) + sp.kron(sp.kron(ez, t(ny)), ex)
+            + sp.kron(sp.kron(t(nz), ey), ex)).tocsr()
+
+
+def test_line_smoother_finds_the_strong_lines_and_cuts_the_iterations():
+    import scipy.sparse.linalg as spla
+
+    from wcm_core.line_smoother import LineSmoother
+
+    nx, ny, nz = 24, 24, 4
+    A = _anisotropic_laplacian(nx, ny, nz, 1e3)
+    # every grid line along x is one line of the smoother
+    assert LineSmoother(A, theta=0.4).n_lines == ny * nz
+    b = np.random.default_rng(3).standard_normal(A.shape[0])
+    ref = spla.spsolve(A.tocsc(), b)
+    its = {}
+    for smoother in ("gauss_seidel", "line_gauss_seidel"):
+        amg = ReusedAMG(1e-10, smoother=smoother, max_coarse=10, smooth=False)
+        x, its[smoother] = amg.solve(A, b)
+        assert np.abs(x - ref).max() <= 1e-8 * np.abs(ref).max()
+    assert its["line_gauss_seidel"] <= 0.5 * its["gauss_seidel"], its
+    # a swapped matrix (hierarchy reused) gets the line factors of the new matrix
+    A2 = _anisotropic_laplacian(nx, ny, nz, 1.2e3)
+    x2, _ = amg.solve(A2, b)
+    assert amg.stats["builds"] == 1
+    assert np.abs(x2 - spla.spsolve(A2.tocsc(), b)).max() <= 1e-8 * np.abs(ref).max()

@@ -133,6 +133,16 @@ SMOOTHERS = {
     "jacobi": (("jacobi", {"omega": 0.6, "iterations": 2}),) * 2,
 }
 
+#: smoothers of the finest level that are no pyamg smoother: the coarse levels take the
+#: symmetric Gauss–Seidel of SMOOTHERS (a line found on the fine matrix is no line of
+#: the aggregated ones)
+FINE_SMOOTHERS = ("line_gauss_seidel",)
+
+#: strong coupling of the line smoother's lines, −a_ij ≥ LINE_THETA √(a_ii a_jj)
+#: (measured on the compaction stacks: 0.25 and 0.4 gave the same iterations, 0.4 the
+#: shorter lines and cheaper sweeps, docs/performance.md)
+LINE_THETA = 0.4
+
 
 def swap_fine_matrix(ml, A, pre, post):
     """Put matrix A on the finest level of hierarchy ``ml`` and set its smoothers again.
@@ -213,7 +223,10 @@ class ReusedAMG:
     strength : {"symmetric", "evolution"}
         Strength of connection; ``theta`` the drop tolerance of "symmetric".
     smoother : str
-        A key of :data:`SMOOTHERS`.
+        A key of :data:`SMOOTHERS`, or ``"line_gauss_seidel"``: symmetric line
+        Gauss–Seidel on the finest level (:class:`wcm_core.line_smoother.LineSmoother`,
+        lines of strongly coupled unknowns found on the matrix), symmetric Gauss–Seidel
+        on the coarse levels.
     max_coarse : int
         Coarsest level size (in near-null blocks).
     single : bool
@@ -248,7 +261,9 @@ class ReusedAMG:
         self.rtol, self.maxiter, self.rule = rtol, maxiter, RebuildRule(rebuild_factor)
         self.strength = (("symmetric", {"theta": theta}) if strength == "symmetric"
                          else ("evolution", {"k": 2, "proj_type": "D_A", "epsilon": 4.0}))
-        self.pre, self.post = SMOOTHERS[smoother]
+        self.line = smoother in FINE_SMOOTHERS
+        self.pre, self.post = SMOOTHERS["gauss_seidel" if self.line else smoother]
+        self._lines = None
         self.max_coarse, self.label, self.hint = max_coarse, label, hint
         self.dtype = np.float32 if single else np.float64
         self.prune, self.drop, self.smooth = prune, drop, smooth
@@ -273,10 +288,22 @@ class ReusedAMG:
                 if hasattr(level, "P"):
                     level.P, level.R = level.P.astype(self.dtype), level.R.astype(self.dtype)
             change_smoothers(self.ml, self.pre, self.post)
+        if self.line:
+            from .line_smoother import LineSmoother
+
+            self._lines = LineSmoother(self.ml.levels[0].A, theta=LINE_THETA)
+            self._set_fine_smoother()
         self._coarse_regular()
         self.key = (K.shape[0], symmetric)
         self.rule.reset()
         self.stats["builds"] += 1
+
+    def _set_fine_smoother(self):
+        """The line smoother on the finest level (after a build or a matrix swap)."""
+        level = self.ml.levels[0]
+        if len(self.ml.levels) > 1:
+            self._lines.set_matrix(level.A)
+            level.presmoother = level.postsmoother = self._lines
 
     def warm_state(self):
         """The reused hierarchy as a restart rebuilds it: the matrix, near-null space and
@@ -363,6 +390,8 @@ class ReusedAMG:
             self._build(Kp, near_null, symmetric)
         else:
             swap_fine_matrix(self.ml, Kp.astype(self.dtype), self.pre, self.post)
+            if self.line:       # the lines of the build kept, their factors renewed
+                self._set_fine_smoother()
         x, ok, its = self._krylov(K, b, symmetric, rtol)
         ok = ok and float(np.linalg.norm(b - K @ x)) <= 10 * rtol * nb
         spent = 0
@@ -384,6 +413,6 @@ class ReusedAMG:
         return x, its
 
 
-__all__ = ["SMOOTHERS", "RebuildRule", "ReusedAMG", "prime_coarse_solve", "rigid_modes",
-           "shifted_direct_solve", "smoothed_aggregation", "static_pivot_solve",
-           "swap_fine_matrix"]
+__all__ = ["FINE_SMOOTHERS", "LINE_THETA", "SMOOTHERS", "RebuildRule", "ReusedAMG",
+           "prime_coarse_solve", "rigid_modes", "shifted_direct_solve",
+           "smoothed_aggregation", "static_pivot_solve", "swap_fine_matrix"]

@@ -186,10 +186,14 @@ SCHEMA = Section({
             "theta": Float(0.0, "Drop tolerance of the symmetric strength (0: every "
                            "coupling is strong; measured best on thin plies).", "1", ge=0,
                            lt=1),
-            "smoother": Choice(("gauss_seidel", "gauss_seidel_fb", "jacobi"),
+            "smoother": Choice(("gauss_seidel", "gauss_seidel_fb", "jacobi",
+                                "line_gauss_seidel"),
                                "gauss_seidel", "Smoother: symmetric Gauss–Seidel sweeps "
                                "before and after, a forward sweep before and a backward "
-                               "one after, or two weighted Jacobi sweeps."),
+                               "one after, two weighted Jacobi sweeps, or symmetric line "
+                               "Gauss–Seidel on the finest level (lines of strongly "
+                               "coupled unknowns, e.g. along the fibres: fewer CG "
+                               "iterations on fine in-plane meshes, docs/performance.md)."),
             "max_coarse": Int(50, "Coarsest level size, in nodes (rigid-mode blocks).",
                               ge=1),
             "rebuild_factor": Float(1.5, "Rebuild the hierarchy when a solve needs more "
