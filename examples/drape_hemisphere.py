@@ -36,49 +36,49 @@ import numpy as np
 
 from wcm_core import Simulation
 from wcm_core.mesh import stack_mesh
-from wcm_forming.kinematic_drape import HeightSurface, drape, hemisphere_on_plane
+from wcm_forming.kinematic_drape import Sphere, drape
 
 R_PUNCH = 50.0          # mm
-R_FILLET = 10.0         # die edge radius, mm
-T_PLY = 0.25            # mm per ply, two plies
-CLEARANCE = 0.0         # mm added to the punch–die gap beyond the fabric's thickness
+THICKNESS = 0.5         # mm, one layer of elements
 # pin-jointed limit of the draping law (bias-extension set, docs/forming.md)
-LAW = {"law": "udncf-hyperelastic", "E1_compression": 2.0e4, "G12": 0.01, "G12_lock": 0.0,
-       "E2": 0.01, "E2_cubic": 0.0, "E2_compression": 0.01, "G13": 50.0, "G23": 50.0}
+# pin-jointed limit of the draping law (the bias-extension set of docs/forming.md) with the
+# stitching direction b0 made a second inextensible fiber family: one layer is a biaxial
+# 0/90 fabric whose two families are the law's a0 and b0, symmetric under a0 ↔ b0
+LAW = {"law": "udncf-hyperelastic", "E1_tension": 2.0e4, "E1_compression": 2.0e4,
+       "E2": 2.0e4, "E2_cubic": 0.0, "E2_compression": 2.0e4, "G12": 0.01, "G12_lock": 0.0,
+       "G13": 50.0, "G23": 50.0}
 
 
-def geometry(radius=R_PUNCH, fillet=R_FILLET, t_ply=T_PLY, clearance=CLEARANCE):
-    """Tool and mid-surface dimensions (module doc): dict of R_m, rho_m, r_c, R_d, t."""
-    t = 2 * t_ply
-    rm, rho = radius + t / 2, fillet + t / 2
-    rc = math.sqrt((rm + rho + clearance) ** 2 - rho ** 2)
-    return {"R_p": radius, "r_f": fillet, "t": t, "R_m": rm, "rho_m": rho, "r_c": rc,
-            "R_d": rc - fillet}
+def geometry(radius=R_PUNCH, t=THICKNESS):
+    """Punch radius R_p, cavity radius R_c = R_p + t, mid-surface radius R_m = R_p + t/2
+    (mm, dict)."""
+    return {"R_p": radius, "t": t, "R_c": radius + t, "R_m": radius + t / 2}
 
 
-def scene(half_size=100.0, elements=25, end=0.1, stroke=1.0, holder_force=50.0,
-          friction=0.2, damping=20.0, target_dt=1e-6, geo=None):
-    """The quarter-blank scene (dict) and its mesh.
+def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, damping=20.0,
+          target_dt=1e-6, geo=None):
+    """The quarter-blank scene (dict) and its mesh (module doc).
 
     Parameters
     ----------
     half_size : float
-        Half the blank's side (the quarter is half_size²), mm.
+        Half the blank's side (the quarter is half_size²), mm; its corner must start
+        inside the cavity (√2 half_size < R_p + t).
     elements : int
         Elements along each edge of the quarter (cells along the fibers).
     end : float
         Duration of the stroke, s (smooth 3s² − 2s³ ramp).
     stroke : float
-        Fraction of the full stroke (1: the punch's centre reaches the mid-plane).
-    holder_force : float
-        Blank holder force on the quarter, N.
+        Fraction of the full stroke (1: the punch's centre reaches the cavity's).
     friction : float
-        Coulomb coefficient on the die face and the holder (the punch is frictionless).
+        Coulomb coefficient on the punch and the cavity.
     """
     g = geo or geometry()
     t = g["t"]
-    mesh = stack_mesh((half_size, half_size), (elements, elements), [T_PLY, T_PLY],
-                      angles=[0.0, 90.0])
+    if math.sqrt(2.0) * half_size >= g["R_c"]:
+        raise ValueError(f"half_size = {half_size} mm: the blank's corner lies outside the "
+                         f"cavity (radius {g['R_c']} mm)")
+    mesh = stack_mesh((half_size, half_size), (elements, elements), [t], angles=[0.0])
     z0 = t + 0.05 + g["R_p"]                      # pole 0.05 mm above the stack
     travel = stroke * (z0 - t / 2)
     ramp = [[end * k / 10, [0.0, 0.0, -travel * (3 * (k / 10) ** 2 - 2 * (k / 10) ** 3)]]
@@ -91,13 +91,10 @@ def scene(half_size=100.0, elements=25, end=0.1, stroke=1.0, holder_force=50.0,
                               "compaction": {"law": "power-law", "phi_ref": 0.45}}},
         "tools": [
             {"name": "punch", "kind": "sphere", "origin": [0.0, 0.0, z0], "radius": g["R_p"],
-             "side": "top", "normal": [0.0, 0.0, -1.0], "displacement": ramp},
-            {"name": "die", "kind": "die", "origin": [0.0, 0.0, -0.001], "axis": [0, 0, 1.0],
-             "radius": g["R_d"], "edge_radius": g["r_f"], "side": "bottom", "friction": coul},
-            {"name": "holder", "kind": "die", "origin": [0.0, 0.0, t + 0.001],
-             "axis": [0.0, 0.0, -1.0], "radius": g["r_c"] + 2.0, "edge_radius": 3.0,
-             "side": "top", "normal": [0.0, 0.0, -1.0], "mass": 2.5e-4, "friction": coul,
-             "force": [[0.0, 0.0], [end / 20, holder_force]]},
+             "side": "top", "normal": [0.0, 0.0, -1.0], "displacement": ramp,
+             "friction": coul},
+            {"name": "cavity", "kind": "sphere", "inside": True, "origin": [0.0, 0.0, t / 2],
+             "radius": g["R_c"], "side": "bottom", "friction": coul},
         ],
         "boundary": [{"region": "left", "pin": ["x"]}, {"region": "front", "pin": ["y"]}],
         "forming": {"mass_scaling": {"type": "selective", "target_dt": target_dt},
@@ -123,17 +120,27 @@ def run_fe(elements, half_size=100.0, out_dir=None, **kw):
     ij = np.rint(Xc[:, :2] / h - 0.5).astype(int)
     g = np.full((elements, elements), np.nan)
     g[ij[:, 0], ij[:, 1]] = sim.registry.read("shear_angle")[ply0]
-    ef = np.abs(sim.registry.read("strain_fiber"))
-    return {"h": h, "n": elements, "gamma": g, "fiber_strain": float(ef.max()),
+    # both families: the law's a0 (strain_fiber) and b0 (strain_perpendicular)
+    ef = max(np.abs(sim.registry.read("strain_fiber")).max(),
+             np.abs(sim.registry.read("strain_perpendicular")).max())
+    x = sim.registry.read("coordinates")
+    xc = np.full((elements, elements, 3), np.nan)
+    xc[ij[:, 0], ij[:, 1]] = x[mesh.cells[ply0]].mean(axis=1)
+    top = np.full((elements, elements, 4, 3), np.nan)      # the cells' top (punch) nodes
+    top[ij[:, 0], ij[:, 1]] = x[mesh.cells[ply0][:, 4:]]
+    punch = sc["tools"][0]
+    centre = np.array(punch["origin"]) + np.array(punch["displacement"][-1][1])
+    return {"h": h, "n": elements, "gamma": g, "fiber_strain": float(ef), "x": xc, "top": top,
+            "punch_centre": centre,
             "summary": res.summary, "history": res.history, "seconds": wall}
 
 
-def kinematic(spacing=0.5, geo=None, half_size=100.0):
-    """The pin-jointed net on the same mid-surface, hemisphere_on_plane(R_m, ρ_m)."""
+def kinematic(spacing=0.5, geo=None, half_size=35.0):
+    """The pin-jointed net on the same mid-surface, the sphere of radius R_m, from the
+    pole (quarter u, v ≥ 0 is enough by symmetry but drape builds all four)."""
     g = geo or geometry()
-    height = hemisphere_on_plane(g["R_m"], g["rho_m"])
-    n = int(math.ceil(1.0 * half_size / spacing))
-    return drape(HeightSurface(height), (0.0, 0.0, g["R_m"]), spacing, n)
+    n = int(math.ceil(half_size / spacing))
+    return drape(Sphere(g["R_m"]), (0.0, 0.0, g["R_m"]), spacing, n)
 
 
 def fe_diagonal(fe):
