@@ -56,7 +56,7 @@ def geometry(radius=R_PUNCH, t=THICKNESS):
 
 
 def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, damping=20.0,
-          target_dt=1e-6, geo=None):
+          target_dt=1e-6, geo=None, full=False):
     """The quarter-blank scene (dict) and its mesh (module doc).
 
     Parameters
@@ -72,13 +72,25 @@ def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, dampin
         Fraction of the full stroke (1: the punch's centre reaches the cavity's).
     friction : float
         Coulomb coefficient on the punch and the cavity.
+    full : bool
+        The whole blank (2 elements × 2 elements cells, only the centre line held in x
+        and y) instead of the quarter with symmetry conditions: the mirror symmetries
+        are then measured too.
     """
     g = geo or geometry()
     t = g["t"]
     if math.sqrt(2.0) * half_size >= g["R_c"]:
         raise ValueError(f"half_size = {half_size} mm: the blank's corner lies outside the "
                          f"cavity (radius {g['R_c']} mm)")
-    mesh = stack_mesh((half_size, half_size), (elements, elements), [t], angles=[0.0])
+    if full:
+        mesh = stack_mesh((2 * half_size,) * 2, (2 * elements,) * 2, [t], angles=[0.0],
+                          origin=(-half_size, -half_size, 0.0))
+        centre = np.flatnonzero(np.linalg.norm(mesh.points[:, :2], axis=1) < 1e-9)
+        mesh.node_sets["centre"] = centre
+        held = [{"region": "centre", "pin": ["x", "y"]}]
+    else:
+        mesh = stack_mesh((half_size, half_size), (elements, elements), [t], angles=[0.0])
+        held = [{"region": "left", "pin": ["x"]}, {"region": "front", "pin": ["y"]}]
     z0 = t + 0.05 + g["R_p"]                      # pole 0.05 mm above the stack
     travel = stroke * (z0 - t / 2)
     ramp = [[end * k / 10, [0.0, 0.0, -travel * (3 * (k / 10) ** 2 - 2 * (k / 10) ** 3)]]
@@ -96,7 +108,7 @@ def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, dampin
             {"name": "cavity", "kind": "sphere", "inside": True, "origin": [0.0, 0.0, t / 2],
              "radius": g["R_c"], "side": "bottom", "friction": coul},
         ],
-        "boundary": [{"region": "left", "pin": ["x"]}, {"region": "front", "pin": ["y"]}],
+        "boundary": held,
         "forming": {"mass_scaling": {"type": "selective", "target_dt": target_dt},
                     "damping": damping},
         "output": {"vtu": False, "plots": False},
@@ -104,105 +116,166 @@ def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, dampin
     return sc, mesh
 
 
-def run_fe(elements, half_size=100.0, out_dir=None, **kw):
-    """Run the quarter scene; returns dict: h (element size), ij (cell indices of the
-    0° ply), gamma (its shear angles, degrees), strain_fiber, summary, seconds."""
-    sc, mesh = scene(half_size, elements, **kw)
+def run_fe(elements, half_size=35.0, out_dir=None, full=False, **kw):
+    """Run the scene (:func:`scene`; ``kw`` its keywords).
+
+    Returns
+    -------
+    dict
+        ``h`` cell size, ``n`` cells per quarter edge, ``gamma`` (n, n) shear angles of
+        the quarter's cells [i, j] at (u, v) = ((i + ½) h, (j + ½) h) (degrees),
+        ``gamma_full`` (2n, 2n) the whole blank's (``full`` only), ``x`` (n, n, 3) cell
+        centres and ``top`` (n, n, 4, 3) the cells' top (punch side) nodes at the end,
+        ``punch_centre``, ``fiber_strain`` (largest |log stretch| of both families),
+        ``summary``, ``history``, ``seconds`` (wall).
+    """
+    sc, mesh = scene(half_size, elements, full=full, **kw)
     if out_dir is not None:
         sc["output"] = {"vtu": True, "plots": False, "vtu_interval": sc["time"]["end"] / 4}
     t0 = time.perf_counter()
     sim = Simulation(sc, out_dir=out_dir, mesh=mesh)
     res = sim.run()
     wall = time.perf_counter() - t0
-    ply0 = np.flatnonzero(mesh.ply == 0)
     h = half_size / elements
-    Xc = mesh.points[mesh.cells[ply0]].mean(axis=1)
-    ij = np.rint(Xc[:, :2] / h - 0.5).astype(int)
-    g = np.full((elements, elements), np.nan)
-    g[ij[:, 0], ij[:, 1]] = sim.registry.read("shear_angle")[ply0]
-    # both families: the law's a0 (strain_fiber) and b0 (strain_perpendicular)
-    ef = max(np.abs(sim.registry.read("strain_fiber")).max(),
-             np.abs(sim.registry.read("strain_perpendicular")).max())
+    Xc = mesh.points[mesh.cells].mean(axis=1)
+    ij = np.rint(Xc[:, :2] / h - 0.5).astype(int)        # cell index, −n … n − 1 if full
+    gam = sim.registry.read("shear_angle")
     x = sim.registry.read("coordinates")
-    xc = np.full((elements, elements, 3), np.nan)
-    xc[ij[:, 0], ij[:, 1]] = x[mesh.cells[ply0]].mean(axis=1)
-    top = np.full((elements, elements, 4, 3), np.nan)      # the cells' top (punch) nodes
-    top[ij[:, 0], ij[:, 1]] = x[mesh.cells[ply0][:, 4:]]
+    q = np.flatnonzero((ij[:, 0] >= 0) & (ij[:, 1] >= 0))
+    n = elements
+    g = np.full((n, n), np.nan)
+    g[ij[q, 0], ij[q, 1]] = gam[q]
+    xc = np.full((n, n, 3), np.nan)
+    xc[ij[q, 0], ij[q, 1]] = x[mesh.cells[q]].mean(axis=1)
+    top = np.full((n, n, 4, 3), np.nan)
+    top[ij[q, 0], ij[q, 1]] = x[mesh.cells[q][:, 4:]]
+    out = {"h": h, "n": n, "gamma": g, "x": xc, "top": top}
+    if full:
+        gf = np.full((2 * n, 2 * n), np.nan)
+        gf[ij[:, 0] + n, ij[:, 1] + n] = gam
+        out["gamma_full"] = gf
+    # both families: the law's a0 (strain_fiber) and b0 (strain_perpendicular)
+    out["fiber_strain"] = float(max(np.abs(sim.registry.read("strain_fiber")).max(),
+                                    np.abs(sim.registry.read("strain_perpendicular")).max()))
     punch = sc["tools"][0]
-    centre = np.array(punch["origin"]) + np.array(punch["displacement"][-1][1])
-    return {"h": h, "n": elements, "gamma": g, "fiber_strain": float(ef), "x": xc, "top": top,
-            "punch_centre": centre,
-            "summary": res.summary, "history": res.history, "seconds": wall}
+    out["punch_centre"] = np.array(punch["origin"]) + np.array(punch["displacement"][-1][1])
+    out.update(summary=res.summary, history=res.history, seconds=wall)
+    return out
 
 
 def kinematic(spacing=0.5, geo=None, half_size=35.0):
     """The pin-jointed net on the same mid-surface, the sphere of radius R_m, from the
-    pole (quarter u, v ≥ 0 is enough by symmetry but drape builds all four)."""
+    pole, covering |u|, |v| ≤ half_size."""
     g = geo or geometry()
     n = int(math.ceil(half_size / spacing))
     return drape(Sphere(g["R_m"]), (0.0, 0.0, g["R_m"]), spacing, n)
 
 
 def fe_diagonal(fe):
-    """(arc length along the diagonal, γ) of the cells i = j."""
+    """(fabric coordinate u, arc length √2 u, γ) of the diagonal cells i = j."""
+    u = (np.arange(fe["n"]) + 0.5) * fe["h"]
     k = np.arange(fe["n"])
-    u = (k + 0.5) * fe["h"]
-    return math.sqrt(2.0) * u, fe["gamma"][k, k]
+    return u, math.sqrt(2.0) * u, fe["gamma"][k, k]
 
 
 def kin_diagonal(net):
-    """(arc length along the diagonal, γ) of the net's nodes u = v ≥ 0."""
+    """(arc length along the diagonal √2 u, γ) of the net's nodes u = v ≥ 0."""
     k = np.arange(net.n + 1)
     return math.sqrt(2.0) * net.spacing * k, net.shear_angles()[net.n + k, net.n + k]
 
 
-def symmetry_error(fe, mask=None):
-    """max |γ(i, j) − γ(j, i)| over the cells (the diagonal mirror x ↔ y), degrees."""
-    g = fe["gamma"]
-    d = np.abs(g - g.T)
-    if mask is not None:
-        d = d[mask]
-    return float(np.nanmax(d))
+def on_punch(fe, geo, tol=None):
+    """Mask (n, n): the cells whose four top nodes lie within ``tol`` (t/10) of the
+    punch's sphere at the end."""
+    tol = 0.1 * geo["t"] if tol is None else tol
+    d = np.linalg.norm(fe["top"] - fe["punch_centre"], axis=-1) - geo["R_p"]
+    return np.abs(d).max(axis=-1) < tol
+
+
+def symmetry_error(fe):
+    """Largest violation of the shear field's symmetries, degrees: γ(x, y) = γ(y, x) on
+    the quarter; on a full blank also γ(−x, y) = γ(x, −y) = −γ(x, y)."""
+    g = fe.get("gamma_full", fe["gamma"])
+    errs = [np.abs(g - g.T)]
+    if "gamma_full" in fe:
+        errs += [np.abs(g[::-1, :] + g), np.abs(g[:, ::-1] + g)]
+    return float(max(np.nanmax(e) for e in errs))
+
+
+def compare(fe, net):
+    """FE against kinematic on the diagonal cells: dict of the FE maximum, the
+    kinematic value at the same fabric points' maximum, the largest difference over
+    all diagonal cells (degrees)."""
+    u, _, g = fe_diagonal(fe)
+    gk = net.shear_angle_at(u, u)
+    return {"fe_max": float(np.nanmax(g)), "kin_max": float(np.nanmax(gk)),
+            "worst": float(np.nanmax(np.abs(g - gk))), "u_max": float(u[np.nanargmax(g)])}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="drape_hemisphere_out", help="output directory")
-    ap.add_argument("--quick", action="store_true", help="one coarse mesh, short stroke")
-    ap.add_argument("--meshes", default="20,25,40", help="elements per quarter edge")
+    ap.add_argument("--quick", action="store_true",
+                    help="punch R = 20 mm, one coarse mesh (the test's case)")
+    ap.add_argument("--meshes", default="14,20,28", help="cells per quarter edge")
     ap.add_argument("--end", type=float, default=0.1, help="stroke duration (s)")
-    ap.add_argument("--stroke", type=float, default=1.0, help="fraction of the full stroke")
+    ap.add_argument("--full", action="store_true",
+                    help="also the whole blank on the coarsest mesh (mirror symmetries)")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
-    meshes = [int(m) for m in args.meshes.split(",")]
-    geo = geometry()
-    print("geometry: " + ", ".join(f"{k} = {v:.3f}" for k, v in geo.items()))
-    net = kinematic(geo=geo)
+    if args.quick:
+        geo, half, meshes, end = geometry(radius=20.0), 14.0, [10], 0.04
+    else:
+        geo, half, meshes, end = geometry(), 35.0, [int(m) for m in args.meshes.split(",")], \
+            args.end
+    print("geometry (mm): " + ", ".join(f"{k} = {v:g}" for k, v in geo.items())
+          + f", quarter blank {half:g} x {half:g}")
+    net = kinematic(geo=geo, half_size=half)
     sk, gk = kin_diagonal(net)
-    ik = int(np.nanargmax(gk))
-    print(f"kinematic: max diagonal shear {gk[ik]:.2f}° at s = {sk[ik]:.1f} mm")
+    print(f"kinematic (s = {net.spacing:g} mm): diagonal shear at the blank's corner "
+          f"u = v = {half:g} mm: {gk[-1]:.2f}°")
     runs = {}
     for m in meshes:
-        fe = run_fe(m, end=args.end, stroke=args.stroke)
-        s, g = fe_diagonal(fe)
-        i = int(np.nanargmax(g))
+        fe = run_fe(m, half_size=half, end=end, geo=geo)
+        c = compare(fe, net)
         sm = fe["summary"]["submodels"]["forming"]
         runs[m] = fe
-        print(f"FE {m}x{m} (h = {fe['h']:.2f} mm): max diagonal shear {g[i]:.2f}° at s = "
-              f"{s[i]:.1f} mm, symmetry {symmetry_error(fe):.2f}°, fiber strain "
-              f"{fe['fiber_strain']:.2e}, {fe['seconds']:.0f} s; summary keys "
-              f"{sorted(sm)[:6]}")
+        print(f"FE h = {fe['h']:.3f} mm ({m}x{m}): max diagonal shear {c['fe_max']:.2f}° "
+              f"(kinematic at the same cells {c['kin_max']:.2f}°, difference "
+              f"{c['fe_max'] - c['kin_max']:+.2f}°), worst diagonal cell {c['worst']:.2f}°, "
+              f"diagonal symmetry {symmetry_error(fe):.3f}°, on the punch "
+              f"{on_punch(fe, geo).mean():.0%} of the cells, fiber strain "
+              f"{fe['fiber_strain']:.1e}, kinetic/internal {sm['kinetic_internal_ratio']:.3f}, "
+              f"{fe['seconds']:.0f} s wall")
+    if len(runs) > 1:
+        mx = [compare(fe, net)["fe_max"] for fe in runs.values()]
+        print("refinement: max diagonal shear " + " / ".join(f"{v:.2f}" for v in mx)
+              + f"° (spread {max(mx) - min(mx):.2f}°)")
+    if args.full:
+        m = meshes[0]
+        fe = run_fe(m, half_size=half, end=end, geo=geo, full=True)
+        c = compare(fe, net)
+        print(f"FE whole blank {2 * m}x{2 * m}: max diagonal shear {c['fe_max']:.2f}°, "
+              f"symmetry (both mirrors and the diagonal) {symmetry_error(fe):.3f}°, "
+              f"{fe['seconds']:.0f} s wall")
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, ax = plt.subplots(figsize=(7, 4.5), constrained_layout=True)
-    for m, fe in runs.items():
-        s, g = fe_diagonal(fe)
-        ax.plot(s, g, "o-", ms=3, label=f"FE, h = {fe['h']:.2f} mm")
-    ax.plot(sk, gk, "k-", label="kinematic (pin-jointed net)")
-    ax.set(xlabel="arc length along the diagonal, fabric coordinate √2·u (mm)",
-           ylabel="shear angle (°)", title="hemisphere R = 50 mm, fillet 10 mm")
-    ax.legend()
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.6), constrained_layout=True)
+    for fe in runs.values():
+        u, s, g = fe_diagonal(fe)
+        ax[0].plot(s, g, "o", ms=4, label=f"FE, cells h = {fe['h']:.2f} mm")
+        ax[1].plot(s, g - net.shear_angle_at(u, u), "o-", ms=4,
+                   label=f"FE, cells h = {fe['h']:.2f} mm")
+    ax[0].plot(sk, gk, "k-", label=f"kinematic net, s = {net.spacing:g} mm")
+    ax[0].set(xlabel="arc length along the diagonal in the fabric, √2·u (mm)",
+              ylabel="shear angle (°)",
+              title=f"diagonal u = v, punch R = {geo['R_p']:g} mm into a matched cavity")
+    ax[0].legend()
+    ax[1].axhline(0.0, color="k", lw=0.8)
+    ax[1].set(xlabel="arc length along the diagonal in the fabric, √2·u (mm)",
+              ylabel="FE − kinematic shear angle (°)", title="difference")
+    ax[1].legend()
     path = os.path.join(args.out, "drape_hemisphere.png")
     fig.savefig(path, dpi=120)
     print(f"wrote {path}")

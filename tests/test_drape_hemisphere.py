@@ -1,26 +1,22 @@
-"""Draping verification on a coarse mesh: a biaxial stack in the pin-jointed limit pushed a
-short way into a die by a spherical punch (examples/drape_hemisphere.py, scaled down)
-against the kinematic drape of the sphere, and its diagonal symmetry.
+"""Draping verification on a coarse mesh: a biaxial layer in the pin-jointed limit drawn by
+a spherical punch into a matched spherical cavity (examples/drape_hemisphere.py
+``--quick``: punch R = 20 mm, quarter blank 14 × 14 mm in 10 × 10 cells, full stroke)
+against the kinematic drape of the same sphere, and the diagonal symmetry.
 
-Reference. Where the fabric lies on the punch, the pin-jointed net is fixed by the two
-generators (by symmetry the yarns through the pole in the planes x = 0 and y = 0, great
-circles, their length kept) and inextensibility: the shear at fabric point (u, v)
-depends only on the rectangle [0, u] × [0, v] (the characteristic domain of the
-Chebyshev net), all of it on the sphere when (u, v) is. So on the cells in contact with
-the punch the FE shear angle must approach the sphere's kinematic drape,
-``drape(Sphere(R_m), ...)`` with R_m = R_p + t/2 (the mid-surface), whatever the die and
-the flange do — an independent reference (tests/test_kinematic_drape.py checks it
-against the sine-Gordon equation).
+Reference. At the end of the stroke the fabric lies between the punch and the cavity,
+its mid-surface on the sphere R_m = R_p + t/2. The pin-jointed net on it is fixed by the
+two generators (by symmetry the yarns through the pole in the planes x = 0 and y = 0:
+great circles, their length kept) and inextensibility, so the FE shear angle at fabric
+point (u, v) must approach ``drape(Sphere(R_m), ...)``'s — an independent reference
+(tests/test_kinematic_drape.py checks the net against the sine-Gordon equation of the
+Chebyshev net).
 """
 
 import importlib.util
-import math
 import os
 
 import numpy as np
 import pytest
-
-from wcm_forming.kinematic_drape import Sphere, drape
 
 _PATH = os.path.join(os.path.dirname(__file__), "..", "examples", "drape_hemisphere.py")
 
@@ -34,37 +30,37 @@ def _example():
 
 @pytest.fixture(scope="module")
 def coarse():
-    """Punch R_p = 20 mm, die edge 4 mm, quarter blank 30 × 30 mm in 12 × 12 cells
-    (2.5 mm), 40 % of the full stroke (8 mm deep) in 0.02 s."""
+    """The ``--quick`` case: R_p = 20 mm, 1.4 mm cells, stroke 20.3 mm in 0.04 s."""
     ex = _example()
-    geo = ex.geometry(radius=20.0, fillet=4.0)
-    fe = ex.run_fe(12, half_size=30.0, end=0.02, stroke=0.4, holder_force=5.0, geo=geo)
-    return ex, geo, fe
+    geo = ex.geometry(radius=20.0)
+    fe = ex.run_fe(10, half_size=14.0, end=0.04, geo=geo)
+    net = ex.kinematic(spacing=0.5, geo=geo, half_size=14.0)
+    return ex, geo, fe, net
 
 
 @pytest.mark.slow
-def test_shear_on_the_punch_follows_the_kinematic_drape(coarse):
-    """On the diagonal cells that lie on the punch, FE shear angle = the sphere's
-    pin-jointed net's within TOL; the fibers stay inextensible."""
-    ex, geo, fe = coarse
-    rm = geo["R_m"]
-    k = np.arange(fe["n"])
-    u = (k + 0.5) * fe["h"]
-    # on the punch: all four top nodes of the cell within t/10 of the sphere
-    d = np.linalg.norm(fe["top"][k, k] - fe["punch_centre"], axis=2) - geo["R_p"]
-    on = np.abs(d).max(axis=1) < 0.1 * geo["t"]
-    assert on.sum() >= 5, d
-    net = drape(Sphere(rm), (0.0, 0.0, rm), 0.5, int(math.ceil(u[on].max() / 0.5)) + 2)
-    g_kin = net.shear_angle_at(u[on], u[on])
-    g_fe = fe["gamma"][k, k][on]
-    assert g_kin.max() > 8.0
-    assert np.abs(g_fe - g_kin).max() < 1.0, np.c_[u[on], g_fe, g_kin]
+def test_diagonal_shear_follows_the_kinematic_drape(coarse):
+    """Every diagonal cell on the punch within 0.6° of the net (measured ≤ 0.32°; the
+    corner cell, half off the punch at the free edge, within 3°: measured 2.3° low), the
+    maximum within 3° (issue 15); the fibers stay inextensible; the run is quasi-static."""
+    ex, geo, fe, net = coarse
+    u, _, g = ex.fe_diagonal(fe)
+    gk = net.shear_angle_at(u, u)
+    on = ex.on_punch(fe, geo)[np.arange(fe["n"]), np.arange(fe["n"])]
+    assert on[:-1].all()
+    assert gk.max() > 20.0
+    assert np.abs(g - gk)[on].max() < 0.6, np.c_[u, g, gk]
+    assert np.abs(g - gk).max() < 3.0
+    c = ex.compare(fe, net)
+    assert abs(c["fe_max"] - c["kin_max"]) < 3.0
     assert fe["fiber_strain"] < 1e-3
+    assert fe["summary"]["submodels"]["forming"]["kinetic_internal_ratio"] < 0.2
 
 
 @pytest.mark.slow
 def test_shear_field_has_the_diagonal_symmetry(coarse):
-    """γ(x, y) = γ(y, x) (the biaxial layer is symmetric under the mirror x ↔ y, which
-    the quarter model does not impose), within 1°."""
-    ex, geo, fe = coarse
+    """γ(x, y) = γ(y, x) — the biaxial layer is symmetric under the mirror x ↔ y, which the
+    quarter model does not impose — within 1° (issue 15; measured 0.14°)."""
+    ex, geo, fe, net = coarse
     assert ex.symmetry_error(fe) < 1.0
+    assert np.nanmax(np.abs(fe["gamma"])) > 20.0
