@@ -1,28 +1,30 @@
-"""Draping verification: a biaxial 0/90 stack with nearly no shear stiffness drawn over a
-hemispherical punch against the kinematic (pin-jointed net) drape of the same geometry.
+"""Draping verification: a biaxial 0/90 fabric with nearly no shear stiffness drawn by a
+hemispherical punch into a matched spherical cavity, against the kinematic (pin-jointed
+net) drape of the same sphere (issue 15; docs/forming.md, "Draping verification").
 
-Geometry (mm; z up, the stack's bottom on the die face z = 0, the stack's centre at x =
-y = 0). A punch sphere of radius R_p pushes the stack (thickness t) through a die
-opening whose edge is rounded with r_f; a blank holder presses the flange. The die is
-sized so that at the end of the stroke (the punch's centre at the stack's mid-plane,
-z = t/2) the stack's mid-surface is a hemisphere standing on a plane with a fillet,
-``hemisphere_on_plane(R_m, ρ_m)`` upside down, with R_m = R_p + t/2 and ρ_m = r_f + t/2:
-the die edge's tube centre sits at r_c = √((R_m + ρ_m + c)² − ρ_m²), depth ρ_m below
-the mid-plane, c a small clearance, the opening radius R_d = r_c − r_f. So the FE drape
-and the kinematic drape (``wcm_forming.kinematic_drape``) have the same surface.
+Geometry (mm; z up, the blank flat at 0 ≤ z ≤ t, centred at x = y = 0). A punch sphere
+of radius R_p, its pole 0.05 mm above the blank, pushes the blank into a cavity sphere
+(``inside = true``) of radius R_c = R_p + t centred on the blank's mid-plane, until the
+punch's centre reaches the cavity's (a smooth 3s² − 2s³ ramp). At the end the fabric is
+squeezed between the two spheres, its mid-surface on R_m = R_p + t/2: the kinematic
+reference is ``drape(Sphere(R_m), pole, ...)`` (``wcm_forming.kinematic_drape``). The
+blank's corner has to start inside the cavity (√2 · half side < R_c).
 
-Fabric: two plies (0°, 90°) sharing nodes, ``udncf-hyperelastic`` in its pin-jointed
-limit (the bias-extension parameter set of docs/forming.md: fibers inextensible both
-ways E1 = 2·10⁴ MPa, G12 = E2 = 0.01 MPa, no locking, the plies tied through the
-thickness by G13 = G23 = 50 MPa), the mesh along the fibers. A quarter of the blank
-(x, y ≥ 0) with symmetry conditions on x = 0 and y = 0; the diagonal symmetry x ↔ y is
-measured, not imposed. Explicit, selective mass scaling as examples/hemisphere.toml.
+Fabric: one layer of ``udncf-hyperelastic`` in the pin-jointed limit with both material
+lines inextensible (E1 = E2 = 2·10⁴ MPa in tension and compression), so the law's a0
+(0°) and b0 (90°) are the two yarn families of one biaxial layer, symmetric under
+a0 ↔ b0; in-plane shear G12 = 0.01 MPa without locking stiffening, out-of-plane shear
+G13 = G23 = 50 MPa; the mesh along the fibers. A quarter blank (x, y ≥ 0) with symmetry
+conditions on x = 0 and y = 0 (``--full``: also the whole blank); the mirror x ↔ y is
+measured, not imposed. Explicit, selective mass scaling to 1e-6 s, damping 20/s.
 
-Printed: FE and kinematic maximum shear on the diagonal, the diagonal symmetry error,
-a refinement study; plotted (``--out``/drape_hemisphere.png): shear angle against the arc
-length along the diagonal (fabric coordinate √2 u at u = v), FE meshes and kinematic.
+Printed: the FE and kinematic maximum shear on the diagonal, the worst diagonal cell, the
+symmetry error, a refinement study (14, 20, 28 cells per quarter edge); plotted
+(``--out``/drape_hemisphere.png): shear angle against the arc length along the diagonal
+(√2 u at u = v, fabric coordinates), FE meshes and kinematic net, and their difference.
 
-Run: ``python examples/drape_hemisphere.py --out /tmp/drape [--quick]``.
+Run: ``python examples/drape_hemisphere.py --out DIR [--quick] [--full]`` (``--quick``:
+R_p = 20 mm, one 10 × 10 mesh, the case of tests/test_drape_hemisphere.py).
 """
 
 from __future__ import annotations
@@ -40,7 +42,6 @@ from wcm_forming.kinematic_drape import Sphere, drape
 
 R_PUNCH = 50.0          # mm
 THICKNESS = 0.5         # mm, one layer of elements
-# pin-jointed limit of the draping law (bias-extension set, docs/forming.md)
 # pin-jointed limit of the draping law (the bias-extension set of docs/forming.md) with the
 # stitching direction b0 made a second inextensible fiber family: one layer is a biaxial
 # 0/90 fabric whose two families are the law's a0 and b0, symmetric under a0 ↔ b0
@@ -73,7 +74,7 @@ def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, dampin
     friction : float
         Coulomb coefficient on the punch and the cavity.
     full : bool
-        The whole blank (2 elements × 2 elements cells, only the centre line held in x
+        The whole blank (2 ``elements`` cells per edge, only the centre line held in x
         and y) instead of the quarter with symmetry conditions: the mirror symmetries
         are then measured too.
     """

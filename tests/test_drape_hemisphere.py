@@ -34,7 +34,7 @@ def coarse():
     ex = _example()
     geo = ex.geometry(radius=20.0)
     fe = ex.run_fe(10, half_size=14.0, end=0.04, geo=geo)
-    net = ex.kinematic(spacing=0.5, geo=geo, half_size=14.0)
+    net = ex.kinematic(spacing=0.7, geo=geo, half_size=14.0)   # h/2
     return ex, geo, fe, net
 
 
