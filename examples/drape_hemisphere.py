@@ -220,6 +220,9 @@ def main(argv=None):
                     help="punch R = 20 mm, one coarse mesh (the test's case)")
     ap.add_argument("--meshes", default="14,20,28", help="cells per quarter edge")
     ap.add_argument("--end", type=float, default=0.1, help="stroke duration (s)")
+    ap.add_argument("--scaled-dt", action="store_true",
+                    help="mass-scaling target 1e-6 s × h/2.5 mm (the same added mass on "
+                         "every mesh) instead of 1e-6 s")
     ap.add_argument("--full", action="store_true",
                     help="also the whole blank on the coarsest mesh (mirror symmetries)")
     args = ap.parse_args(argv)
@@ -237,7 +240,8 @@ def main(argv=None):
           f"u = v = {half:g} mm: {gk[-1]:.2f}°")
     runs = {}
     for m in meshes:
-        fe = run_fe(m, half_size=half, end=end, geo=geo)
+        dt = 1e-6 * (half / m) / 2.5 if args.scaled_dt else 1e-6
+        fe = run_fe(m, half_size=half, end=end, geo=geo, target_dt=dt)
         c = compare(fe, net)
         sm = fe["summary"]["submodels"]["forming"]
         runs[m] = fe
