@@ -5,7 +5,7 @@ net) drape of the same sphere (issue 15; docs/forming.md, "Draping verification"
 Geometry (mm; z up, the blank flat at 0 ≤ z ≤ t, centred at x = y = 0). A punch sphere
 of radius R_p, its pole 0.05 mm above the blank, pushes the blank into a cavity sphere
 (``inside = true``) of radius R_c = R_p + t centred on the blank's mid-plane, until the
-punch's centre reaches the cavity's (a smooth 3s² − 2s³ ramp). At the end the fabric is
+punch's centre reaches the cavity's (3s² − 2s³ at 11 points). At the end the fabric is
 squeezed between the two spheres, its mid-surface on R_m = R_p + t/2: the kinematic
 reference is ``drape(Sphere(R_m), pole, ...)`` (``wcm_forming.kinematic_drape``). The
 blank's corner has to start inside the cavity (√2 · half side < R_c).
@@ -58,7 +58,7 @@ def geometry(radius=R_PUNCH, t=THICKNESS):
 
 def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, damping=20.0,
           target_dt=1e-6, geo=None, full=False):
-    """The quarter-blank scene (dict) and its mesh (module doc).
+    """The scene (dict) and its mesh (module doc): a quarter blank, or the whole one.
 
     Parameters
     ----------
@@ -68,7 +68,7 @@ def scene(half_size=35.0, elements=14, end=0.1, stroke=1.0, friction=0.1, dampin
     elements : int
         Elements along each edge of the quarter (cells along the fibers).
     end : float
-        Duration of the stroke, s (smooth 3s² − 2s³ ramp).
+        Duration of the stroke, s (the 3s² − 2s³ ramp at 11 points, linear between).
     stroke : float
         Fraction of the full stroke (1: the punch's centre reaches the cavity's).
     friction : float
