@@ -79,8 +79,8 @@ def measure(n, subdivisions, repeat, folder):
             contact_forces(0.0, f.x, f.vhalf, 1e-6, f.m_node, ct.pair_node, ct.pair_tool,
                            ct.pair_area, ct.pair_penalty_start, ct.pair_penalty_end,
                            ct.penalty_span, ct.pair_penalty, ct.pair_traction,
-                           ct.pair_pressure, ct.pair_force, tl.tool_normal, tl.tool_friction,
-                           tl.tool_tau_max, tl.tool_stiffness_ratio, f.tool_pos, f.tool_vel,
+                           ct.pair_pressure, ct.pair_force, tl.tool_normal, tl.tool_law,
+                           ct.pair_wet, f.tool_pos, f.tool_vel,
                            True, f.fcon, f.omega2_pairs, ct.pair_held, f.surf)
 
         step()

@@ -201,15 +201,10 @@ def test_slip_beyond_the_small_sliding_limit_is_refused():
         Simulation(scene).run()
 
 
-def test_wet_dry_without_a_fill_factor_and_rate_laws_at_tools_are_refused():
+def test_wet_dry_without_a_fill_factor_and_ply_splits_are_refused():
     fr = {"law": "wet-dry"}
     scene = block_scene("implicit", fr)
     with pytest.raises(Exception, match="fill_factor"):
-        Simulation(scene)
-    scene = block_scene("implicit", {"law": "coulomb"})
-    scene["tools"] = [{"name": "plate", "side": "bottom", "friction": {"law": "viscous"}}]
-    scene["boundary"] = scene["boundary"][1:]
-    with pytest.raises(SceneError, match="tool contact kernels"):
         Simulation(scene)
     scene = block_scene("implicit", {"law": "coulomb"})
     scene["mesh"]["plies"]["interfaces"] = ["sliding", "bonded"]

@@ -13,9 +13,11 @@ the softest material that touches and with compaction stiffening, the penetratio
 stays about 1/penalty of the element's strain under the same pressure, and the
 contact springs (with their stiffening, see :func:`wcm_forming.explicit_contact.contact_forces`)
 enter the step limit of the surface nodes. Friction laws are pluggable
-(:data:`wcm_core.plugins.friction_laws`); the kernels evaluate Coulomb with τ_max
+(:data:`wcm_core.plugins.friction_laws`); the kernels
 (:func:`wcm_forming.explicit_contact.contact_forces`,
-:func:`wcm_forming.implicit_contact.contact_forces`).
+:func:`wcm_forming.implicit_contact.contact_forces`) evaluate each tool's friction table
+(:func:`wcm_forming.friction.kernel_table`: Coulomb with τ_max, the viscous film, the
+wet-dry blend with the wet weight of each contact node, :func:`update_tool_wet`).
 """
 
 from __future__ import annotations
@@ -25,7 +27,14 @@ import numpy as np
 from wcm_core import hexgeom
 from wcm_core.schema import evaluate_history
 
-from .friction import Coulomb, Frictionless, make_friction  # noqa: F401  (moved there)
+from .friction import (  # noqa: F401  (Coulomb, Frictionless: moved there)
+    Coulomb,
+    Frictionless,
+    WetDry,
+    make_friction,
+    uses_fill,
+    wet_weights,
+)
 
 
 def nodal_areas(points, quads, n_nodes):
@@ -153,3 +162,23 @@ def track_compliance(model):
         old = (np.zeros(len(pen)), np.zeros(len(pen)))
     model.compliance = (np.maximum(old[0], pen), np.maximum(old[1], rel))
     return pen
+
+
+def tool_bands(tools):
+    """``[(tool index, band)]`` of the tools whose friction law is wet-dry."""
+    out = []
+    for T, tool in enumerate(tools):
+        if uses_fill(tool["friction"]):
+            law = make_friction(tool["friction"], f"tools[{T}].friction")
+            if isinstance(law, WetDry):
+                out.append((T, law.band))
+    return out
+
+
+def update_tool_wet(registry, bands, ct):
+    """Wet weights ``ct.pair_wet`` of the wet-dry tools' pairs from the registry's
+    ``fill_factor`` at each contact node, once per coupling step (as the ply pairs,
+    :meth:`wcm_forming.ply_contact.PlyContact.update_wet`)."""
+    for T, band in bands:
+        sel = ct.pair_tool == T
+        ct.pair_wet[sel] = wet_weights(registry, band, ct.pair_node[sel])

@@ -122,16 +122,16 @@ def compute_forces(t, dt_step, update_friction, x, vhalf, m_node, el, ct, tools,
     sliding ply pairs, :mod:`wcm_forming.ply_kernels`; ``surf`` the shaped tools'
     contact state, :mod:`wcm_forming.contact_search`)."""
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
-     pr_k1, ct_t, pr_held) = ct
+     pr_k1, ct_t, pr_held, pr_wet) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
-     tool_mu, tool_tau, tool_ktr, tool_press, tool_force) = tools
+     tool_law, tool_press, tool_force) = tools
     h_ptr, h_t, h_v = hist
     nbad, ehg_sum = element_forces(x, el, omega2, fint)
     for T in range(tool_p0.shape[0]):
         tool_state(T, t, tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_s, tool_sdot,
                    h_ptr, h_t, h_v, tool_pos, tool_vel)
     contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
-                   ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
+                   ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_law, pr_wet,
                    tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held, surf)
     ply_forces(t, x, vhalf, dt_step, m_node, pp, ct_t, update_friction, fcon)
     for T in range(tool_p0.shape[0]):
@@ -230,9 +230,9 @@ def run_explicit(t, t_end, max_steps, ctrl, X, x, vhalf, m_node, fext, el, ct, t
     safety, fixed_dt, alpha, etol, ttol = ctrl[0], ctrl[1], ctrl[2], ctrl[3], ctrl[4]
     (bc_node, bc_comp, bc_hist, bc_hkind, bcf_node, bcf_hist, bcf_share) = bc
     (pr_node, pr_tool, pr_area, pr_elem, pr_dir, pr_kfac, pr_k, pr_tt, pr_p, pr_fc, pr_k0,
-     pr_k1, ct_t, pr_held) = ct
+     pr_k1, ct_t, pr_held, pr_wet) = ct
     (tool_p0, tool_n, tool_mode, tool_hist, tool_hkind, tool_mass, tool_s, tool_sdot,
-     tool_mu, tool_tau, tool_ktr, tool_press, tool_force) = tools
+     tool_law, tool_press, tool_force) = tools
     h_ptr, h_t, h_v = hist
     jac = el.jacobian
     nn = x.shape[0]

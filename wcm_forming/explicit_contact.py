@@ -2,7 +2,8 @@
 
 :func:`tool_state` puts each tool where its history (or, force controlled, its travel
 along the normal) has it at a time; :func:`contact_forces` evaluates the penalty
-planes with Coulomb friction (elastic slip) for the explicit step. The implicit
+planes with friction (elastic slip; every law of :mod:`wcm_forming.friction`) for the
+explicit step. The implicit
 integrator's return mapping from the step start is in
 :mod:`wcm_forming.implicit_contact`.
 """
@@ -15,6 +16,7 @@ import numpy as np
 from numba import njit
 
 from .contact_search import pair_normal_gap, surface_gaps
+from .friction_tangent import slip_limit, stick_stiffness
 from .histories import motion
 
 
@@ -51,9 +53,9 @@ def tool_positions(tools, hist, t):
 
 @njit(cache=True)
 def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k0, pr_k1,
-                   ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_mu, tool_tau, tool_ktr,
+                   ct_t, pr_k, pr_tt, pr_p, pr_fc, tool_n, tool_law, pr_wet,
                    tool_pos, tool_vel, update_friction, fcon, omega2_pairs, pr_held, surf):
-    """Penalty normal contact with Coulomb friction (elastic slip) on rigid tools: planes
+    """Penalty normal contact with friction (elastic slip) on rigid tools: planes
     with their normal, shaped tools (``surf``, :mod:`wcm_forming.contact_search`) with
     the gap and local normal of each node; the normal, gap and accumulated tangential
     slip of each pair go to ``surf``.
@@ -72,9 +74,12 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
     coupling step jumps at every step; one relaxing with a lag of a few explicit steps
     is a delayed stiffness, negative damping, and blew up.)
     Tangential traction t_T ← t_T − k_t Δs_T (Δs_T relative tangential slip of the last
-    step, k_t = ratio·k), then returned to |t_T| ≤ min(μ p, τ_max): elastic slip is
-    |t_T|/k_t. A pair with ``pr_held`` 1 pulls too (the resin seals the face: the stack
-    cannot leave the tool); in tension it carries no friction.
+    step, k_t = ratio·k blended by the wet weight ``pr_wet``), then returned to the limit
+    of the tool's friction table ``tool_law`` (:func:`wcm_forming.friction_tangent.slip_limit`:
+    min(μ p, τ_max) for Coulomb, with the film branch η|v_T|/h of the node's velocity
+    relative to the tool, blended dry/wet by w): elastic slip is |t_T|/k_t. A pair with
+    ``pr_held`` 1 pulls too (the resin seals the face: the stack cannot leave the tool);
+    in tension it carries no friction.
     """
     fcon[:] = 0.0
     surface_gaps(x, pr_node, pr_tool, tool_pos, surf)
@@ -95,21 +100,26 @@ def contact_forces(t, x, vhalf, dt_step, m_node, pr_node, pr_tool, pr_area, pr_k
         p = -k * g
         pr_p[j] = p
         t0, t1, t2 = pr_tt[j, 0], pr_tt[j, 1], pr_tt[j, 2]
+        w = pr_wet[j]
+        # the slip rate of the film branch: the tangential velocity relative to the tool
+        v0 = vhalf[i, 0] - tool_vel[T, 0]
+        v1 = vhalf[i, 1] - tool_vel[T, 1]
+        v2 = vhalf[i, 2] - tool_vel[T, 2]
+        vn = v0 * n0 + v1 * n1 + v2 * n2
+        speed = math.sqrt((v0 - vn * n0) ** 2 + (v1 - vn * n1) ** 2 + (v2 - vn * n2) ** 2)
         if update_friction:
-            kt = tool_ktr[T] * k
-            s0 = dt_step * (vhalf[i, 0] - tool_vel[T, 0])
-            s1 = dt_step * (vhalf[i, 1] - tool_vel[T, 1])
-            s2 = dt_step * (vhalf[i, 2] - tool_vel[T, 2])
+            kt = stick_stiffness(tool_law, T, w, k)
+            s0, s1, s2 = dt_step * v0, dt_step * v1, dt_step * v2
             t0 -= kt * s0
             t1 -= kt * s1
             t2 -= kt * s2
             sn = s0 * n0 + s1 * n1 + s2 * n2
             surf.pair_slip[j] += math.sqrt((s0 - sn * n0) ** 2 + (s1 - sn * n1) ** 2
                                            + (s2 - sn * n2) ** 2)
-        # keep it tangential, then the Coulomb / τ_max limit
+        # keep it tangential, then the law's limit (none in tension)
         tn = t0 * n0 + t1 * n1 + t2 * n2
         t0, t1, t2 = t0 - tn * n0, t1 - tn * n1, t2 - tn * n2
-        lim = min(tool_mu[T] * max(p, 0.0), tool_tau[T])
+        lim = slip_limit(tool_law, T, w, p, speed) if p > 0.0 else 0.0
         tm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
         if tm > lim:
             s = lim / tm

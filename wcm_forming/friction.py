@@ -1,9 +1,8 @@
 """Friction laws at the stack's interfaces (tool–ply, ply–ply) and their kernel contract.
 
-Both contact kernels (explicit :func:`wcm_forming.explicit.contact_forces`, implicit
-:func:`wcm_forming.implicit.contact_forces`) evaluate one family, a regularised
-Coulomb–Tresca law: the tangential traction grows with the relative slip at the stick
-stiffness k_t = ``stiffness_ratio`` × the normal penalty, and is returned to
+The base of every law is a regularised Coulomb–Tresca law: the tangential traction
+grows with the relative slip at the stick stiffness k_t = ``stiffness_ratio`` × the normal
+penalty, and is returned to
 
     |t_T| ≤ min(μ p, τ_max)
 
@@ -29,8 +28,10 @@ s ∈ {dry, wet} of the interface,
 with c = ``film_viscosity`` η/h_film (a resin film sheared at the slip rate |v_T|, τ =
 η v/h, bounded below by Coulomb on the effective contact pressure p) and w ∈ [0, 1] the
 wet weight of the pair (:class:`WetDry`: a smooth step of the local fill factor over a
-band; 0 for every other law). :func:`kernel_table` gives that table of a law. The tool
-kernels take the Coulomb–Tresca part only and refuse the others (:func:`make_friction`).
+band; 0 for every other law). :func:`kernel_table` gives that table of a law; the tool
+kernels (plane and shaped tools, both integrators) evaluate the same table, with the slip
+rate relative to the tool and w from the fill factor at the contact node
+(:func:`wet_weights`).
 """
 
 from __future__ import annotations
@@ -146,8 +147,25 @@ def wet_weight(fill, band):
     return s * s * (3.0 - 2.0 * s)
 
 
+def uses_fill(spec):
+    """True when the friction ``spec`` (``{"law": name, ...}``) reads ``fill_factor``."""
+    return issubclass(friction_laws.get(spec["law"]), WetDry)
+
+
+def wet_weights(registry, band, *nodes):
+    """Wet weights of a wet-dry law at contact points from the registry's
+    ``fill_factor``: the smooth step of the mean fill factor of the node arrays ``nodes``
+    (one array per side of a pair; a tool pair has one). All 0 when the registry has no
+    fill factor (yet)."""
+    f = registry.get("fill_factor", None) if registry.has("fill_factor") else None
+    if f is None:
+        return np.zeros(len(nodes[0]))
+    f = np.asarray(f, dtype=float)
+    return wet_weight(sum(f[n] for n in nodes) / len(nodes), band)
+
+
 def kernel_table(law):
-    """The ply kernels' table of ``law``: ndarray (2, 4), rows dry and wet, columns
+    """The kernels' friction table of ``law``: ndarray (2, 4), rows dry and wet, columns
     (μ, τ_max, stiffness ratio, film viscosity η/h); equal rows unless :class:`WetDry`."""
     sides = (law.dry, law.wet) if isinstance(law, WetDry) else (law, law)
     return np.array([[s.coefficient, s.tau_max, s.stiffness_ratio,
@@ -203,13 +221,13 @@ friction_laws.set_contract(_check)
 def make_friction(spec, path="tools.friction", tool=True):
     """Build the friction law of ``spec`` (``{"law": name, **parameters}``, validated).
 
-    ``tool`` True: for a tool kernel, which evaluates the Coulomb–Tresca family only.
+    ``tool`` is kept for the callers of the time the tool kernels took Coulomb–Tresca
+    only; every law now works at tools and ply interfaces alike.
 
     Raises
     ------
     SceneError
-        At ``path.law`` when the law breaks the kernel contract (module docstring), or
-        is rate- or fill-dependent and meant for a tool.
+        At ``path.law`` when the law breaks the kernel contract (module docstring).
     """
     cls = friction_laws.get(spec["law"])
     params = {k: v for k, v in spec.items() if k != "law"}
@@ -217,9 +235,4 @@ def make_friction(spec, path="tools.friction", tool=True):
     problems = contract_problems(spec["law"], law)
     if problems:
         raise SceneError([(f"{path}.law", problems[0] + _FAMILY)])
-    if tool and (isinstance(law, WetDry) or getattr(law, "film_viscosity", 0.0) > 0.0):
-        raise SceneError([(f"{path}.law", f"friction law '{spec['law']}' depends on the slip "
-                           "rate or the fill factor; the tool contact kernels evaluate "
-                           "Coulomb with τ_max only (coulomb, frictionless); the viscous and "
-                           "wet-dry laws work at ply interfaces ([forming.plies] friction)")])
     return law

@@ -204,9 +204,9 @@ class QuasiStatic:
         with m._threads():
             nbad, _ = ex.element_forces(x, el, m.omega2, m.fint)
         ct, tl = m.ct, m.tools_arr
-        contact_forces(x, self.x0, ct.pair_node, ct.pair_tool, ct.pair_area,
-                       ct.pair_penalty_end, self.tt0, tl.tool_normal, tl.tool_friction,
-                       tl.tool_tau_max, tl.tool_stiffness_ratio, self.pos1,
+        contact_forces(x, self.x0, self.h, ct.pair_node, ct.pair_tool, ct.pair_area,
+                       ct.pair_penalty_end, self.tt0, tl.tool_normal, tl.tool_law,
+                       ct.pair_wet, self.pos1,
                        self.pos1 - self.pos0, ct.pair_traction, ct.pair_pressure,
                        ct.pair_force, m.fcon, self.kc, ct.pair_held, m.surf)
         m.plies.implicit_forces(x, self.x0, self.h, m.fcon)     # sliding ply interfaces

@@ -2,8 +2,8 @@
 equations of the force-controlled tools.
 
 :func:`contact_forces` evaluates the penalty planes at positions x with the tangential
-traction by return mapping from the step start (regularised stick, then the Coulomb /
-τ_max limit; see :mod:`wcm_forming.implicit`) and the consistent 3 × 3 stiffness of
+traction by return mapping from the step start (regularised stick, then the limit of
+the tool's friction law; see :mod:`wcm_forming.implicit`) and the consistent 3 × 3 stiffness of
 every pair. A force-controlled tool adds its travel s along the normal as an unknown
 with the equation (force of the tool on the stack)·n = F(t): :func:`tool_residual`
 and :func:`tool_blocks` give that equation and its couplings.
@@ -21,13 +21,19 @@ from wcm_core.errors import RunError
 
 from .contact_search import CYLINDER, PLANE, pair_gaps, pair_normal_gap, surface_gaps
 from .explicit_contact import tool_positions
-from .friction_tangent import add_friction_tangent
+from .friction_tangent import add_friction_tangent, limit_gradient, slip_limit, stick_stiffness
 
 
 @njit(cache=True)
-def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu, tool_tau,
-                   tool_ktr, pos1, dpos, pr_tt, pr_p, pr_fc, fcon, kc, pr_held, surf):
+def contact_forces(x, x0, h, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_law, pr_wet,
+                   pos1, dpos, pr_tt, pr_p, pr_fc, fcon, kc, pr_held, surf):
     """Penalty contact and friction by return mapping from the step start (module doc).
+
+    Friction: the tool's table ``tool_law`` (n_tools, 2, 4) blended by the pair's wet
+    weight ``pr_wet``, limit :func:`wcm_forming.friction_tangent.slip_limit` with the slip
+    rate |P Δs|/h of the load step h (Δs the slip relative to the tool since x0); slip
+    tangent k_t (lim/|t|)(P − e⊗e) − e ⊗ ∂lim/∂x
+    (:func:`wcm_forming.friction_tangent.limit_gradient`), as the ply pairs.
 
     Writes the tractions (pr_p, pr_tt), pair forces pr_fc, nodal forces fcon and the
     3 × 3 stiffness kc = −∂f/∂x of every pair. Pairs with ``pr_held`` 1 also pull
@@ -57,21 +63,24 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
                 pr_tt[j, c] = 0.0
                 pr_fc[j, c] = 0.0
             continue
-        kt = tool_ktr[T] * k
+        w = pr_wet[j]
+        kt = stick_stiffness(tool_law, T, w, k)
+        ds = np.empty(3)
+        for c in range(3):
+            ds[c] = (x[i, c] - x0[i, c]) - dpos[T, c]
         t = np.empty(3)
         for c in range(3):
-            t[c] = tt0[j, c] - kt * ((x[i, c] - x0[i, c]) - dpos[T, c])
+            t[c] = tt0[j, c] - kt * ds[c]
         tn = t[0] * n0 + t[1] * n1 + t[2] * n2
+        dsn = ds[0] * n0 + ds[1] * n1 + ds[2] * n2
         for c in range(3):
             t[c] -= tn * nv[c]
+            ds[c] -= dsn * nv[c]
         tm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
-        lim = min(tool_mu[T] * max(p, 0.0), tool_tau[T])
-        ds0 = (x[i, 0] - x0[i, 0]) - dpos[T, 0]
-        ds1 = (x[i, 1] - x0[i, 1]) - dpos[T, 1]
-        ds2 = (x[i, 2] - x0[i, 2]) - dpos[T, 2]
-        dsn = ds0 * n0 + ds1 * n1 + ds2 * n2
-        surf.pair_slip[j] = surf.pair_slip_start[j] + math.sqrt(
-            (ds0 - dsn * n0) ** 2 + (ds1 - dsn * n1) ** 2 + (ds2 - dsn * n2) ** 2)
+        slip = math.sqrt(ds[0] * ds[0] + ds[1] * ds[1] + ds[2] * ds[2])
+        speed = slip / h if h > 0 else 0.0
+        lim = slip_limit(tool_law, T, w, p, speed) if p > 0.0 else 0.0   # none in tension
+        surf.pair_slip[j] = surf.pair_slip_start[j] + slip
         for a in range(3):
             for b in range(3):
                 kc[j, a, b] = A * k * nv[a] * nv[b]
@@ -84,10 +93,11 @@ def contact_forces(x, x0, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_mu,
                         pab -= surf.axis[T, a] * surf.axis[T, b]
                     kc[j, a, b] -= A * p * curv * pab
         slipping, e = add_friction_tangent(kc, j, A, kt, nv, t, tm, lim)
-        if slipping and p > 0.0 and tool_mu[T] * p < tool_tau[T]:   # Coulomb: lim = μ p(x)
+        if slipping:      # the limit's own derivative: μ p(x), or the film's slip rate
+            dlim = limit_gradient(tool_law, T, w, p, speed, k, nv, ds, slip, h)
             for a in range(3):
                 for b in range(3):
-                    kc[j, a, b] += A * tool_mu[T] * k * e[a] * nv[b]
+                    kc[j, a, b] -= A * e[a] * dlim[b]
         pr_p[j] = p
         for c in range(3):
             pr_tt[j, c] = t[c]

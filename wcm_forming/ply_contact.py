@@ -22,7 +22,7 @@ from wcm_core.plugins import friction_laws
 from wcm_core.schema import Choice, Float, Named, Section
 
 from .contact import nodal_areas, quad_owners
-from .friction import WetDry, kernel_table, make_friction, wet_weight
+from .friction import WetDry, kernel_table, make_friction, uses_fill, wet_weights
 from .ply_kernels import PLY_STATE, empty_pairs, ply_forces_implicit
 
 #: the ``[forming.plies]`` section
@@ -126,12 +126,7 @@ class PlyContact:
         the pair's two nodes; equal when the flow merges them)."""
         if self.band is None or not self.n_pairs:
             return
-        f = registry.get("fill_factor", None) if registry.has("fill_factor") else None
-        if f is None:
-            self.pp.wet[:] = 0.0
-            return
-        f = np.asarray(f, dtype=float)
-        self.pp.wet[:] = wet_weight(0.5 * (f[self.pp.lower] + f[self.pp.upper]), self.band)
+        self.pp.wet[:] = wet_weights(registry, self.band, self.pp.lower, self.pp.upper)
 
     def slip(self, x):
         """Relative tangential displacement (k,) of every pair (mm; 0 at t = 0)."""
@@ -255,8 +250,7 @@ def scene_problems(scene, mesh):
 
 def require_fields(registry, spec, section):
     """A wet-dry law reads the flow's ``fill_factor``: required when declared."""
-    law = friction_laws.get(spec["friction"]["law"])
-    if issubclass(law, WetDry):
+    if uses_fill(spec["friction"]):
         registry.require("fill_factor", by=section)
 
 

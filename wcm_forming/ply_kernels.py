@@ -26,7 +26,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .friction_tangent import add_friction_tangent
+from .friction_tangent import add_friction_tangent, limit_gradient, slip_limit, stick_stiffness
 
 #: ply pairs: lower and upper node, area, unit normal (k, 3); the friction table per pair
 #: (k, 2, 4) rows dry / wet, columns μ, τ_max, stiffness ratio, film viscosity η/h; the
@@ -46,19 +46,6 @@ def empty_pairs(n=0):
     return PlyPairs(i64, i64.copy(), np.zeros(n), np.zeros((n, 3)), np.zeros((n, 2, 4)),
                     np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(n), np.zeros((n, 3)),
                     np.zeros(n), np.zeros((n, 3)), np.zeros(n))
-
-
-@njit(cache=True)
-def _limit(law, j, w, p, speed):
-    """Blended slip limit of pair j and the weights of its three branches per side."""
-    lim = 0.0
-    for s in range(2):
-        ws = (1.0 - w) if s == 0 else w
-        if ws == 0.0:
-            continue
-        mu, tau, cv = law[j, s, 0], law[j, s, 1], law[j, s, 3]
-        lim += ws * min(max(mu * max(p, 0.0), cv * speed), tau)
-    return lim
 
 
 @njit(cache=True)
@@ -102,13 +89,13 @@ def ply_forces(t, x, vhalf, dt_step, m_node, pp, ct_t, update_friction, fcon):
         w = pp.wet[j]
         t0, t1, t2 = pp.traction[j, 0], pp.traction[j, 1], pp.traction[j, 2]
         if update_friction:
-            kt = ((1.0 - w) * pp.law[j, 0, 2] + w * pp.law[j, 1, 2]) * k
+            kt = stick_stiffness(pp.law, j, w, k)
             t0 -= kt * dt_step * v0
             t1 -= kt * dt_step * v1
             t2 -= kt * dt_step * v2
         tn = t0 * n0 + t1 * n1 + t2 * n2
         t0, t1, t2 = t0 - tn * n0, t1 - tn * n1, t2 - tn * n2
-        lim = _limit(pp.law, j, w, p, speed)
+        lim = slip_limit(pp.law, j, w, p, speed)
         tm = math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
         if tm > lim:
             sc = lim / tm
@@ -170,7 +157,7 @@ def ply_forces_implicit(x, x0, h, pp, tt0, fcon, kc):
             _open(pp, j)
             continue
         p = -k * g
-        kt = ((1.0 - w) * pp.law[j, 0, 2] + w * pp.law[j, 1, 2]) * k
+        kt = stick_stiffness(pp.law, j, w, k)
         ds = np.empty(3)
         for c in range(3):
             ds[c] = (x[u, c] - x0[u, c]) - (x[i, c] - x0[i, c])
@@ -186,27 +173,13 @@ def ply_forces_implicit(x, x0, h, pp, tt0, fcon, kc):
         for c in range(3):
             t[c] -= tn * nv[c]
         tm = math.sqrt(t[0] * t[0] + t[1] * t[1] + t[2] * t[2])
-        lim = _limit(pp.law, j, w, p, speed)
+        lim = slip_limit(pp.law, j, w, p, speed)
         for a in range(3):
             for b in range(3):
                 kc[j, a, b] = A * k * nv[a] * nv[b]
         slipping, e = add_friction_tangent(kc, j, A, kt, nv, t, tm, lim)
         if slipping:
-            dlim = np.zeros(3)
-            for s in range(2):
-                ws = (1.0 - w) if s == 0 else w
-                if ws == 0.0:
-                    continue
-                mu, tau, cv = pp.law[j, s, 0], pp.law[j, s, 1], pp.law[j, s, 3]
-                coul, film = mu * p, cv * speed
-                if max(coul, film) >= tau:
-                    continue
-                if coul >= film:
-                    for c in range(3):
-                        dlim[c] -= ws * mu * k * nv[c]
-                elif slip > 0.0 and h > 0:
-                    for c in range(3):
-                        dlim[c] += ws * cv / h * ds[c] / slip
+            dlim = limit_gradient(pp.law, j, w, p, speed, k, nv, ds, slip, h)
             for a in range(3):
                 for b in range(3):
                     kc[j, a, b] -= A * e[a] * dlim[b]

@@ -132,8 +132,9 @@ TOOL = Section({
                             "mm"),
     "force": History(1, None, "Press force along the normal (force control).", "N"),
     "mass": Float(None, "Mass of a force-controlled tool.", "t", gt=0),
-    "friction": Named(friction_laws, "frictionless", "Friction law: \"coulomb\" "
-                      "{coefficient, tau_max} or \"frictionless\"."),
+    "friction": Named(friction_laws, "frictionless", "Friction law of the tool: \"coulomb\" "
+                      "{coefficient, tau_max}, \"frictionless\", \"viscous\" (resin film) "
+                      "or \"wet-dry\" (switched by the fill factor at the contact node)."),
 }, "A rigid tool.", check=_tool_check)
 
 BOUNDARY = Section({

@@ -24,7 +24,8 @@ import numpy as np
 
 from wcm_core.schema import evaluate_history
 
-from .contact import make_friction, nodal_areas, quad_owners, tool_plane, tool_region
+from .contact import nodal_areas, quad_owners, tool_plane, tool_region
+from .friction import kernel_table, make_friction
 
 #: element arrays: reference geometry (uniform gradients B̃ in the material frame,
 #: volumes, Flanagan–Belytschko vectors γ, the step-bound factors g_i, Σ|B̄|², frames),
@@ -45,25 +46,28 @@ Elements = namedtuple("Elements", [
 #: direction closest to the tool normal, the penalty factor, then the state: penalty per
 #: area now, tangential traction, normal pressure, force on the node, the penalty at the
 #: start and end of the coupling step, and that step's span (t0, t1); 1 where the contact
-#: holds in tension too (the resin seals the face: ``contact_held``), else 0
+#: holds in tension too (the resin seals the face: ``contact_held``), else 0; the wet
+#: weight w of the tool's friction table at the node (wet-dry law, else 0)
 ContactPairs = namedtuple("ContactPairs", [
     "pair_node", "pair_tool", "pair_area", "pair_elem", "pair_dir", "pair_penalty_factor",
     "pair_penalty", "pair_traction", "pair_pressure", "pair_force", "pair_penalty_start",
-    "pair_penalty_end", "penalty_span", "pair_held"])
+    "pair_penalty_end", "penalty_span", "pair_held", "pair_wet"])
 
 #: the contact state a snapshot saves (everything a step changes)
 CONTACT_STATE = ("pair_penalty", "pair_traction", "pair_pressure", "pair_force",
-                 "pair_penalty_start", "pair_penalty_end", "penalty_span", "pair_held")
+                 "pair_penalty_start", "pair_penalty_end", "penalty_span", "pair_held",
+                 "pair_wet")
 
 #: rigid planes: point at t = 0 (before its displacement history), unit normal into the
 #: stack, mode (0 motion history, 1 force controlled), motion history id (−1: fixed) and
 #: kind (0 displacement, 1 velocity), mass, travel s along the normal and its rate (force
-#: control), friction (coefficient, τ_max, tangential stiffness ratio), press force
-#: history id, and the force the tool exerts on the stack
+#: control), the friction table (n_tools, 2, 4) of :func:`wcm_forming.friction.kernel_table`
+#: (rows dry / wet; μ, τ_max, stiffness ratio, film viscosity η/h), press force history
+#: id, and the force the tool exerts on the stack
 Tools = namedtuple("Tools", [
     "tool_origin", "tool_normal", "tool_mode", "tool_history", "tool_history_kind",
-    "tool_mass", "tool_travel", "tool_travel_rate", "tool_friction", "tool_tau_max",
-    "tool_stiffness_ratio", "tool_press_history", "tool_force"])
+    "tool_mass", "tool_travel", "tool_travel_rate", "tool_law", "tool_press_history",
+    "tool_force"])
 
 #: the tool state a snapshot saves
 TOOL_STATE = ("tool_travel", "tool_travel_rate", "tool_force")
@@ -120,7 +124,7 @@ def build_tools(mesh, tools, table, penalty):
     hist, hkind = -np.ones(nt, dtype=_I64), np.zeros(nt, dtype=_I64)
     mass = np.ones(nt)
     press = np.zeros(nt, dtype=_I64)
-    mu, tau, ratio = np.zeros(nt), np.full(nt, np.inf), np.ones(nt)
+    law = np.zeros((nt, 2, 4))
     pr_node, pr_tool, pr_area, pr_elem, pr_dir = [], [], [], [], []
     for T, tool in enumerate(tools):
         p, n = tool_plane(mesh, tool)
@@ -135,8 +139,7 @@ def build_tools(mesh, tools, table, penalty):
             hist[T], hkind[T] = table.add(tool["velocity"]), 1
         elif tool["displacement"] is not None:
             hist[T], hkind[T] = table.add(tool["displacement"]), 0
-        fr = make_friction(tool["friction"])
-        mu[T], tau[T], ratio[T] = fr.coefficient, fr.tau_max, fr.stiffness_ratio
+        law[T] = kernel_table(make_friction(tool["friction"]))
         quads = mesh.region_faces(tool_region(tool))
         area = nodal_areas(mesh.points, quads, mesh.n_nodes)
         # the element under each node: the element owning one of its quads
@@ -154,9 +157,9 @@ def build_tools(mesh, tools, table, penalty):
         np.asarray(pr_node, _I64), np.asarray(pr_tool, _I64), np.asarray(pr_area, float),
         np.asarray(pr_elem, _I64), np.asarray(pr_dir, _I64), np.full(npairs, float(penalty)),
         np.zeros(npairs), np.zeros((npairs, 3)), np.zeros(npairs), np.zeros((npairs, 3)),
-        np.zeros(npairs), np.zeros(npairs), np.zeros(2), np.zeros(npairs))
-    tools_arr = Tools(origin, normal, mode, hist, hkind, mass, np.zeros(nt), np.zeros(nt), mu,
-                      tau, ratio, press, np.zeros((nt, 3)))
+        np.zeros(npairs), np.zeros(npairs), np.zeros(2), np.zeros(npairs), np.zeros(npairs))
+    tools_arr = Tools(origin, normal, mode, hist, hkind, mass, np.zeros(nt), np.zeros(nt), law,
+                      press, np.zeros((nt, 3)))
     return tools_arr, pairs
 
 

@@ -21,7 +21,7 @@ from wcm_core.schema import SectionList, SectionMap, validate
 
 from . import explicit as ex
 from . import ply_contact, reactions, reports
-from .contact import preload_tools
+from .contact import preload_tools, tool_bands, update_tool_wet
 from .contact_search import SURFACE_STATE
 from .coupled_step import ImplicitSkeletonMethods
 from .element import element_geometry
@@ -85,6 +85,8 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         declare_fields(registry, self.section)
         registry.require("initial_fiber_volume_content", by=self.section)
         ply_contact.require_fields(registry, self.params["plies"], self.section)
+        if tool_bands(self.tools):       # a wet-dry tool reads the flow's fill factor
+            registry.require("fill_factor", by=self.section)
         # the laws once, for the declarations and the set-up
         self.membrane, self.compaction = make_laws(self.materials)
         if self.materials and all(c is not None for c in self.compaction):
@@ -127,6 +129,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self.surf = tool_surfaces(self.tools, mesh, self.scene.base_dir, self.tools_arr,
                                   len(self.ct.pair_node))
         self.hist = table.arrays()
+        self.tool_bands = tool_bands(self.tools)
         self.plies = ply_contact.PlyContact(mesh, p["plies"])   # sliding ply interfaces
         self.held = reactions.held_masks(mesh, self.boundary)
         # state
@@ -292,6 +295,7 @@ class FormingSubmodel(ImplicitSkeletonMethods, Submodel):
         self._update_penalty(t, t + dt)
         self._update_held()
         self.plies.update_wet(self.registry)
+        update_tool_wet(self.registry, self.tool_bands, self.ct)
         self._forces(t)
 
     def _update_held(self):
