@@ -14,27 +14,34 @@ from wcm_forming.friction import wet_weight
 
 F = 10.0                 # N pressing the 10 × 10 mm block: p = 0.1 MPa
 P = F / AREA
-END, T_SLIDE = 0.12, 0.04
+END, T_SLIDE = 0.05, 0.02
+#: a stiff block: with a rate-dependent limit the block's shear spring K and the film
+#: c A make a relaxation to the steady slip with τ = c A / K (about 20 ms at E = 10 MPa,
+#: 2 ms at 100 MPa: settled to e^-12 at the end)
+STIFF = {**ELASTIC, "membrane": {**ELASTIC["membrane"], "youngs_modulus": 100.0}}
 
 
 def slide_scene(integrator, friction, rate):
     """The elastic block (one element) on a plate, pressed by F on its top (held in x, y);
-    the plate moves in x at ``rate`` mm/s from T_SLIDE + 0.01 on."""
+    the plate moves in x at ``rate`` mm/s from T_SLIDE + 0.005 on."""
     fs = {"integrator": integrator, "contact": {"penalty": 10.0}}
     if integrator == "explicit":
         fs["damping"] = 300.0
     return {
-        "time": {"end": END, "step": 0.005},
+        "time": {"end": END, "step": 0.01},
         "mesh": block(n_through=1),
-        "materials": {"block": ELASTIC},
+        "materials": {"block": STIFF},
         # the plate rises 1 µm first: in contact from the first load step (a quasi-static
         # Newton from an exactly touching, pressure-free contact has no stiffness in z)
         "tools": [{"name": "plate", "side": "bottom", "friction": friction,
                    "displacement": [[0.0, [0, 0, 0]], [0.01, [0, 0, 1e-3]],
                                     [T_SLIDE, [0, 0, 1e-3]],
-                                    [T_SLIDE + 0.01, [0.005 * rate, 0, 1e-3]],
-                                    [END, [(END - T_SLIDE - 0.005) * rate, 0, 1e-3]]]}],
-        "boundary": [{"region": "top", "force": [[0.0, [0, 0, 0]], [0.02, [0, 0, -F]]]},
+                                    [T_SLIDE + 0.005, [0.0025 * rate, 0, 1e-3]],
+                                    # beyond END: the rate at END is the slope
+                                    # after it (the history's right derivative)
+                                    [2 * END, [(2 * END - T_SLIDE - 0.0025) * rate, 0,
+                                               1e-3]]]}],
+        "boundary": [{"region": "top", "force": [[0.0, [0, 0, 0]], [0.01, [0, 0, -F]]]},
                      {"region": "top", "components": ["x", "y"],
                       "displacement": [[0.0, [0, 0, 0]], [END, [0, 0, 0]]]}],
         "forming": fs,
