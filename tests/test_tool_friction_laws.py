@@ -49,8 +49,16 @@ def slide_scene(integrator, friction, rate):
     }
 
 
+#: relative tolerances: measured 8e-6 (explicit) and 1e-11 (implicit) where the limit does
+#: not depend on the rate; where the film acts, the block's relaxation to the steady slip
+#: (τ = c A / K ≈ 2 ms, backward Euler over the 10 ms load steps in the implicit
+#: integrator) leaves 1e-5 (explicit) and 6e-4 (implicit) at the end
+RTOL, RTOL_FILM = 1e-4, 2e-3
+
+
 def plate_shear(scene):
-    """The plate's force on the block in x (N) at the last two coupling steps."""
+    """The plate's force on the block in x (N) and normal (N) at the last two coupling
+    steps."""
     sim = Simulation(scene)
     out = []
     while not sim.done:
@@ -74,8 +82,9 @@ VISCOUS = {"law": "viscous", "viscosity": 1e-4, "film_thickness": 0.01, "coeffic
 ], ids=["coulomb", "viscous-film", "viscous-floor"])
 def test_plate_carries_the_law_limit(integrator, law, rate, limit):
     f = plate_shear(slide_scene(integrator, law, rate))
-    assert f[-1, 1] == pytest.approx(F, rel=1e-3)
-    assert f[:, 0] == pytest.approx(limit * AREA, rel=2e-3)
+    assert f[-1, 1] == pytest.approx(F, rel=1e-6)
+    film = law is VISCOUS and rate > 1.0
+    assert f[-1, 0] == pytest.approx(limit * AREA, rel=RTOL_FILM if film else RTOL)
 
 
 #: the fill factor at the plate (z = 0) is 0.5 (the stand-in front at rest there); the
@@ -92,7 +101,7 @@ def test_wet_dry_plate_blends_at_the_fill_factor(integrator, band):
     assert w == pytest.approx({0.6: 0.0, 0.3: 7 / 27, 0.1: 1.0}[band[0]])
     limit = (1 - w) * 0.3 * P + w * 0.01 * rate
     f = plate_shear(scene)
-    assert f[:, 0] == pytest.approx(limit * AREA, rel=2e-3)
+    assert f[-1, 0] == pytest.approx(limit * AREA, rel=RTOL_FILM if w > 0 else RTOL)
 
 
 def test_wet_dry_tool_without_a_fill_factor_is_refused():
