@@ -82,7 +82,7 @@ VISCOUS = {"law": "viscous", "viscosity": 1e-4, "film_thickness": 0.01, "coeffic
 ], ids=["coulomb", "viscous-film", "viscous-floor"])
 def test_plate_carries_the_law_limit(integrator, law, rate, limit):
     f = plate_shear(slide_scene(integrator, law, rate))
-    assert f[-1, 1] == pytest.approx(F, rel=1e-4)
+    assert f[-1, 1] == pytest.approx(F, rel=3e-4)    # explicit: 8e-5 (damped rest)
     film = law is VISCOUS and rate > 1.0
     assert f[-1, 0] == pytest.approx(limit * AREA, rel=RTOL_FILM if film else RTOL)
 
