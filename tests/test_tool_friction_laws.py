@@ -68,13 +68,17 @@ def plate_shear(scene):
     return np.array(out[-2:])
 
 
+#: the implicit runs take 20 s (load 3 on 2 cores): 45 Newton iterations and about 150
+#: line-search halvings over the 10 load steps, most in the first steps of the press
+INTEGRATORS = [pytest.param("implicit", marks=pytest.mark.slow), "explicit"]
+
 COULOMB = {"law": "coulomb", "coefficient": 0.3}
 #: film η/h = 1e-4/0.01 = 0.01 MPa s/mm: at 2 mm/s 0.02 MPa > μ p = 0.005 (film), at
 #: 0.2 mm/s 0.002 MPa < μ p (the Coulomb floor)
 VISCOUS = {"law": "viscous", "viscosity": 1e-4, "film_thickness": 0.01, "coefficient": 0.05}
 
 
-@pytest.mark.parametrize("integrator", ["implicit", "explicit"])
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("law,rate,limit", [
     (COULOMB, 2.0, 0.3 * P),                  # μ p, independent of the rate
     (VISCOUS, 2.0, 0.01 * 2.0),               # η v / h above the floor
@@ -89,7 +93,7 @@ def test_plate_carries_the_law_limit(integrator, law, rate, limit):
 
 #: the fill factor at the plate (z = 0) is 0.5 (the stand-in front at rest there); the
 #: band places it below (w = 0), inside (w = 7/27) and above (w = 1)
-@pytest.mark.parametrize("integrator", ["implicit", "explicit"])
+@pytest.mark.parametrize("integrator", INTEGRATORS)
 @pytest.mark.parametrize("band", [(0.6, 0.9), (0.3, 0.9), (0.1, 0.4)],
                          ids=["dry", "inside", "wet"])
 def test_wet_dry_plate_blends_at_the_fill_factor(integrator, band):
