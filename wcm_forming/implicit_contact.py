@@ -57,7 +57,9 @@ def contact_forces(x, x0, h, pr_node, pr_tool, pr_area, pr_k, tt0, tool_n, tool_
         nv = (n0, n1, n2)
         k, A = pr_k[j], pr_area[j]
         p = surf.pair_lambda[j] - k * g        # augmented Lagrangian: λ = 0 plain penalty
-        if (p <= 0.0 and pr_held[j] == 0.0) or g == np.inf:
+        # open: p < 0 (a touching pair, p = 0, keeps its normal stiffness: a tool that
+        # starts exactly on the stack would otherwise leave the first Newton matrix singular)
+        if (p < 0.0 and pr_held[j] == 0.0) or g == np.inf:
             pr_p[j] = 0.0
             for c in range(3):
                 pr_tt[j, c] = 0.0
