@@ -46,11 +46,11 @@ SCENE = os.path.join(HERE, "hemisphere.toml")
 QUICK_ELEMENTS = 24
 
 
-def scene_dict(elements=None, end=None, vtu_interval=None):
-    """The scene as a dict, with ``elements`` per side, the run shortened to ``end`` (s;
-    the punch moves along its own time table, so the stroke ends earlier) and the
-    ParaView interval changed, when given."""
-    with open(SCENE, "rb") as fh:
+def scene_dict(elements=None, end=None, vtu_interval=None, path=SCENE):
+    """The scene of ``path`` as a dict, with ``elements`` per side, the run shortened to
+    ``end`` (s; the punch moves along its own time table, so the stroke ends earlier) and
+    the ParaView interval changed, when given."""
+    with open(path, "rb") as fh:
         scene = tomllib.load(fh)
     if elements is not None:
         scene["mesh"]["elements"] = [int(elements), int(elements)]

@@ -35,12 +35,8 @@ import json
 import os
 import time
 
+import hemisphere  # the dry scene's script, beside this one: its scene reader
 import numpy as np
-
-try:
-    import tomllib
-except ModuleNotFoundError:      # Python 3.10
-    import tomli as tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 SCENE = os.path.join(HERE, "hemisphere_wet.toml")
@@ -50,12 +46,7 @@ TOOLS = ("punch", "die", "holder")
 def scene_dict(elements=None, end=None, vtu=True):
     """The wet scene as a dict: ``elements`` per side, the run cut at ``end`` (s; the
     punch follows its own time table, so the stroke is shorter), ParaView on/off."""
-    with open(SCENE, "rb") as fh:
-        scene = tomllib.load(fh)
-    if elements is not None:
-        scene["mesh"]["elements"] = [int(elements), int(elements)]
-    if end is not None:
-        scene["time"]["end"] = float(end)
+    scene = hemisphere.scene_dict(elements, end, path=SCENE)
     if not vtu:
         scene["output"]["vtu"] = False
     return scene
