@@ -14,7 +14,7 @@ from wcm_forming.friction import wet_weight
 
 F = 10.0                 # N pressing the 10 × 10 mm block: p = 0.1 MPa
 P = F / AREA
-END, T_SLIDE = 0.05, 0.02
+END, T_SLIDE = 0.08, 0.02
 #: a stiff block: with a rate-dependent limit the block's shear spring K and the film
 #: c A make a relaxation to the steady slip with τ = c A / K (about 20 ms at E = 10 MPa,
 #: 2 ms at 100 MPa: settled to e^-12 at the end)
@@ -50,10 +50,11 @@ def slide_scene(integrator, friction, rate):
 
 
 #: relative tolerances: measured 8e-6 (explicit) and 1e-11 (implicit) where the limit does
-#: not depend on the rate; where the film acts, the block's relaxation to the steady slip
-#: (τ = c A / K ≈ 2 ms, backward Euler over the 10 ms load steps in the implicit
-#: integrator) leaves 1e-5 (explicit) and 6e-4 (implicit) at the end
-RTOL, RTOL_FILM = 1e-4, 2e-3
+#: not depend on the rate; where the film acts, the block relaxes to the steady slip
+#: (τ = c A / K ≈ 2 ms); backward Euler over the 10 ms load steps takes the deficit down
+#: only ~7× per step (SuperLU: 0.35, 0.049, 6.7e-3 of the limit after 1, 2, 3 steps), so
+#: the slide runs 6 load steps (END = 0.08 s) to settle it: 1.8e-5 left (implicit)
+RTOL, RTOL_FILM = 1e-4, 1e-4
 
 
 def plate_shear(scene):
@@ -68,9 +69,7 @@ def plate_shear(scene):
     return np.array(out[-2:])
 
 
-#: the implicit runs take 20 s (load 3 on 2 cores): 45 Newton iterations and about 150
-#: line-search halvings over the 10 load steps, most in the first steps of the press
-INTEGRATORS = [pytest.param("implicit", marks=pytest.mark.slow), "explicit"]
+INTEGRATORS = ["implicit", "explicit"]
 
 COULOMB = {"law": "coulomb", "coefficient": 0.3}
 #: film η/h = 1e-4/0.01 = 0.01 MPa s/mm: at 2 mm/s 0.02 MPa > μ p = 0.005 (film), at
