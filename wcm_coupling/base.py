@@ -346,7 +346,7 @@ class TwoWayCoupling(CouplingScheme):
         """
         fill = self.registry.get("fill_factor") if self.registry.has("fill_factor") else None
         wet = None if fill is None else np.asarray(fill) > 0.0
-        shaped = {t["name"] for t in self.tools() if t.get("kind", "plane") != "plane"}
+        shaped = self._shaped_tools()
         touch = getattr(self, "_touching", None)
         if touch is None and shaped:   # not frozen (a scheme without publish_held): now
             touch = self._touch_now()
@@ -357,6 +357,13 @@ class TwoWayCoupling(CouplingScheme):
                 keep &= np.any(touch[f], axis=1)
             out[n] = f[keep]
         return out
+
+    def _shaped_tools(self):
+        """Names of the tools that are not planes (fixed for the run: found once)."""
+        if getattr(self, "_shaped", None) is None:
+            self._shaped = frozenset(t["name"] for t in self.tools()
+                                     if t.get("kind", "plane") != "plane")
+        return self._shaped
 
     def _touch_now(self):
         """Nodes (n,) bool touching a tool now (``contact_pressure`` > 0)."""
@@ -389,7 +396,7 @@ class TwoWayCoupling(CouplingScheme):
         when they were pulled onto the sphere)."""
         self.freeze_touching()
         held = np.zeros(self.mesh.n_nodes)
-        shaped = {t["name"] for t in self.tools() if t.get("kind", "plane") != "plane"}
+        shaped = self._shaped_tools()
         for name, faces in self.contact_faces().items():
             nodes = faces.ravel()
             held[nodes[self._touching[nodes]] if name in shaped else nodes] = 1.0
